@@ -1,0 +1,280 @@
+"""Compiled closed-loop simulation: a continuous plant, sampled sensors, a discrete controller.
+
+Per controller sample ``k`` (period ``Ts``, zero-order hold on every input)::
+
+    y_k    = h(x_k, u_k, p)                        plant outputs at the sample instant
+    m_k    = mask_k ? Q(y_k[src] + std w_k) : m_{k-1}   sensors (noise, quantisation, rate)
+    xc_k+1, c_k = F(xc_k, m_k, pc)                  controller step
+    u_k    = [exogenous inputs at t_k, c_k]          plant inputs held over [t_k, t_k+1)
+    x_k+1  = Phi(x_k, u_k, p)                      adaptive Rosenbrock steps over [t_k, t_k+1)
+
+``Q(s) = q round(s/q)`` (identity for ``q = 0``). ``Phi`` and the whole sample are
+CasADi Functions; a chunk of samples is one ``mapaccum`` call, generated to C
+and compiled, so the run needs one Python call per chunk, not per step. Plant
+and controller parameters are inputs of the compiled code.
+
+``Phi`` takes error-controlled steps (embedded estimate, rejection, step-size
+adaptation; :func:`ceps_ctrl.integrators.adaptive_attempt`) with at most
+``max_steps`` attempts per sample; the step size carries over from sample to
+sample. A sample that does not reach its end is reported as a failure with its
+time. The tolerance is ``rtol`` relative and ``rtol * scale_i`` absolute, with
+the state scales supplied by the plant.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ceps_ctrl.codegen import compiled
+from ceps_ctrl.errors import SignalError, SimulationError
+from ceps_ctrl.integrators import adaptive_attempt, rosenbrock_step, tableau
+from ceps_ctrl.model import DiscreteModel, Model
+from ceps_ctrl.results import TimeSeries
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A sensor channel: controller input ``name`` samples plant output ``source``.
+
+    ``std_param`` and ``quant_param`` name plant parameters (dotted) holding the
+    noise standard deviation and quantisation step; ``rate`` [Hz] and ``seed`` are
+    taken from the concrete parameter set when the run starts.
+    """
+
+    name: str
+    source: str
+    std_param: str
+    quant_param: str
+    rate: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Integration settings.
+
+    Attributes:
+        method: Rosenbrock tableau (``rodas3`` or ``ros2``).
+        rtol: relative tolerance; absolute tolerances are ``rtol * scale``.
+        max_steps: attempted steps per controller sample at most (structural).
+        chunk: samples per compiled call (structural; progress is reported per chunk).
+        progress: print a progress bar on stderr.
+    """
+
+    method: str = "rodas3"
+    rtol: float = 1e-5
+    max_steps: int = 40
+    chunk: int = 250
+    progress: bool = False
+
+
+@dataclass
+class ClosedLoop:
+    """The interconnection of plant, sensors and controller (built once per structure)."""
+
+    plant: Model
+    controller: DiscreteModel
+    channels: Sequence[Channel]
+    options: SimOptions = field(default_factory=SimOptions)
+
+    def __post_init__(self) -> None:
+        pl, ct = self.plant, self.controller
+        ch_names = [c.name for c in self.channels]
+        for inp in ct.input_names:
+            if inp not in ch_names:
+                raise SignalError(inp, "sensor channel", ch_names)
+        for c in self.channels:
+            pl.index("output", c.source)
+        self.commands = [n for n in ct.output_names if n in pl.input_names]
+        self.exogenous = [n for n in pl.input_names if n not in self.commands]
+        self._build()
+
+    # ------------------------------------------------------------------ build
+    def _build(self) -> None:
+        pl, ct, opt = self.plant, self.controller, self.options
+        nch = len(self.channels)
+        Ts = ct.Ts
+        step = rosenbrock_step(pl.f, opt.method)
+        attempts = adaptive_attempt(step, tableau(opt.method).order).mapaccum("attempts", opt.max_steps, 3)
+        x = ca.MX.sym("x", pl.nx)
+        h0 = ca.MX.sym("h")
+        atol = ca.MX.sym("atol", pl.nx)
+        rtol = ca.MX.sym("rtol")
+        xc = ca.MX.sym("xc", len(ct.states))
+        mh = ca.MX.sym("m_held", nch)
+        exo = ca.MX.sym("exo", len(self.exogenous))
+        w = ca.MX.sym("w", nch)
+        mask = ca.MX.sym("mask", nch)
+        p = ca.MX.sym("p", len(pl.param_names))
+        pc = ca.MX.sym("pc", len(ct.param_names))
+        # outputs at the sample instant: the held command of the previous sample is
+        # irrelevant to the sensed signals, so commands enter as zeros here
+        u_pre = self._assemble_u(exo, ca.MX.zeros(len(self.commands)))
+        y = pl.h(x, u_pre, p)
+        meas_new = []
+        for i, c in enumerate(self.channels):
+            s = y[pl.index("output", c.source)] + p[pl.param_names.index(c.std_param)] * w[i]
+            q = p[pl.param_names.index(c.quant_param)]
+            sq = ca.if_else(q > 0, q * ca.floor(s / (q + (q == 0)) + 0.5), s)
+            meas_new.append(ca.if_else(mask[i] > 0.5, sq, mh[i]))
+        meas = ca.vertcat(*meas_new)
+        ct_in = ca.vertcat(*[meas[[c.name for c in self.channels].index(n)] for n in ct.input_names])
+        xc_next, cy = ct.F(xc, ct_in, pc)
+        cmd = ca.vertcat(*[cy[ct.output_names.index(n)] for n in self.commands])
+        u = self._assemble_u(exo, cmd)
+        K = opt.max_steps
+        rep = lambda v: ca.repmat(v, 1, K)  # noqa: E731 - inputs held over all attempts
+        xs, ts, hs = attempts(x, 0.0, h0, rep(u), rep(p), Ts, rep(atol), rtol)
+        x_next, t_end, h_next = xs[:, -1], ts[-1], hs[-1]
+        t_prev = ca.horzcat(0.0, ts[:-1])
+        n_acc = ca.sum2(ts > t_prev)
+        n_try = ca.sum2(t_prev < Ts * (1.0 - 1e-12))
+        y_full = pl.h(x, u, p)
+        sample = ca.Function(
+            "cl_sample",
+            [x, xc, mh, h0, exo, w, mask, p, pc, atol, rtol],
+            [x_next, xc_next, meas, h_next, y_full, cy, t_end, ca.vertcat(n_acc, n_try)],
+            ["x", "xc", "m_held", "h", "exo", "w", "mask", "p", "pc", "atol", "rtol"],
+            ["x_next", "xc_next", "meas", "h_next", "y", "cy", "t_end", "n_steps"],
+        )
+        self.sample = sample
+        name = f"cl_{pl.name}_{ct.name}_{opt.method}_{opt.max_steps}x{opt.chunk}"
+        chunk = sample.mapaccum(name, opt.chunk, [0, 1, 2, 3], [0, 1, 2, 3])
+        self._chunk_sym = chunk
+        self._chunk: ca.Function | None = None
+
+    def _assemble_u(self, exo: ca.MX, cmd: ca.MX) -> ca.MX:
+        parts = []
+        for n in self.plant.input_names:
+            if n in self.commands:
+                parts.append(cmd[self.commands.index(n)])
+            else:
+                parts.append(exo[self.exogenous.index(n)])
+        return ca.vertcat(*parts)
+
+    @property
+    def chunk_function(self) -> ca.Function:
+        """The compiled chunk function (compiled on first use, then cached on disk)."""
+        if self._chunk is None:
+            self._chunk = compiled(self._chunk_sym)
+        return self._chunk
+
+    # -------------------------------------------------------------------- run
+    def run(
+        self,
+        duration: float,
+        exogenous: Callable[[np.ndarray], Mapping[str, np.ndarray]],
+        p: np.ndarray,
+        pc: np.ndarray,
+        x0: np.ndarray | None = None,
+        xc0: np.ndarray | None = None,
+        x_scale: np.ndarray | None = None,
+        label: str = "simulation",
+    ) -> TimeSeries:
+        """Simulate ``duration`` seconds.
+
+        Args:
+            duration: simulated time [s] (rounded up to whole samples).
+            exogenous: ``t -> {input name: values at t}`` for every exogenous plant input.
+            p, pc: plant and controller parameter vectors (model order).
+            x0, xc0: initial states (zeros when None).
+            x_scale: typical magnitude of each state (absolute tolerance ``rtol * x_scale``).
+        Returns:
+            A :class:`TimeSeries` with plant outputs, sensor samples and controller outputs.
+        """
+        pl, ct, opt = self.plant, self.controller, self.options
+        Ts = ct.Ts
+        n = int(math.ceil(duration / Ts - 1e-9))
+        if n <= 0:
+            raise SimulationError(f"duration {duration} s is shorter than one sample ({Ts} s)")
+        n_chunks = int(math.ceil(n / opt.chunk))
+        n_tot = n_chunks * opt.chunk
+        t = np.arange(n_tot) * Ts
+        prof = exogenous(t)
+        missing = [e for e in self.exogenous if e not in prof]
+        if missing:
+            raise SimulationError(f"no profile for exogenous inputs {missing}; expected {self.exogenous}")
+        exo = np.vstack([np.broadcast_to(np.asarray(prof[e], float), t.shape) for e in self.exogenous])
+        w, mask = self._sensor_sequences(n_tot, Ts)
+        x = np.zeros(pl.nx) if x0 is None else np.asarray(x0, float)
+        xc = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
+        mh = np.zeros(len(self.channels))
+        atol = opt.rtol * (np.ones(pl.nx) if x_scale is None else np.asarray(x_scale, float))
+        h = Ts
+        fn = self.chunk_function
+        Y = np.empty((pl.ny, n_tot))
+        M = np.empty((len(self.channels), n_tot))
+        C = np.empty((len(ct.outputs), n_tot))
+        X = np.empty((pl.nx, n_tot + 1))
+        NS = np.zeros((2, n_tot))
+        X[:, 0] = x
+        t0 = time.perf_counter()
+        for k in range(n_chunks):
+            sl = slice(k * opt.chunk, (k + 1) * opt.chunk)
+            out = fn(x, xc, mh, h, exo[:, sl], w[:, sl], mask[:, sl], p, pc, atol, opt.rtol)
+            xs, xcs, ms, hs, ys, cys, t_end, nst = (np.array(o) for o in out)
+            NS[:, sl] = nst
+            short = t_end.ravel() < Ts * (1 - 1e-9)
+            if np.any(short) or not np.all(np.isfinite(xs)):
+                bad = int(np.argmax(short | ~np.all(np.isfinite(xs), axis=0)))
+                raise SimulationError(
+                    f"{label}: the integrator did not complete the sample at "
+                    f"t = {(sl.start + bad) * Ts:.4f} s "
+                    f"within {opt.max_steps} steps (method {opt.method}, rtol {opt.rtol:g}); "
+                    "raise max_steps or loosen rtol"
+                )
+            h = float(hs[0, -1])
+            X[:, sl.start + 1 : sl.stop + 1] = xs
+            Y[:, sl], M[:, sl], C[:, sl] = ys, ms, cys
+            x, xc, mh = xs[:, -1], xcs[:, -1], ms[:, -1]
+            if opt.progress:
+                _progress(label, (k + 1) / n_chunks, time.perf_counter() - t0)
+        if opt.progress:
+            print(file=sys.stderr)
+        signals: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
+        for i, s in enumerate(pl.outputs):
+            signals[s.name], units[s.name] = Y[i, :n], s.unit
+        for i, c in enumerate(self.channels):
+            signals[c.name], units[c.name] = M[i, :n], pl.unit("output", c.source)
+        for i, s in enumerate(ct.outputs):
+            signals[f"ctrl.{s.name}"], units[f"ctrl.{s.name}"] = C[i, :n], s.unit
+        ts = TimeSeries(t=t[:n], signals=signals, units=units)
+        ts.meta["integrator"] = {
+            "method": opt.method,
+            "rtol": opt.rtol,
+            "steps_accepted": int(NS[0, :n].sum()),
+            "steps_rejected": int((NS[1, :n] - NS[0, :n]).sum()),
+            "max_steps_in_a_sample": int(NS[1, :n].max()),
+        }
+        self.last_step_counts = NS[:, :n]
+        ts.final_state = dict(zip(pl.state_names, X[:, n], strict=True))
+        ts.states = {nm: X[i, :n] for i, nm in enumerate(pl.state_names)}
+        return ts
+
+    def _sensor_sequences(self, n: int, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+        w = np.zeros((len(self.channels), n))
+        mask = np.zeros((len(self.channels), n))
+        for i, c in enumerate(self.channels):
+            ratio = (1.0 / c.rate) / Ts
+            every = int(round(ratio))
+            if every < 1 or abs(ratio - every) > 1e-9 * max(1.0, ratio):
+                raise SimulationError(
+                    f"sensor {c.name}: rate {c.rate:g} Hz must be the controller rate "
+                    f"{1 / Ts:g} Hz or an integer divisor of it"
+                )
+            mask[i, ::every] = 1.0
+            w[i] = np.random.default_rng(c.seed).standard_normal(n)
+        return w, mask
+
+
+def _progress(label: str, frac: float, elapsed: float) -> None:
+    bar = "#" * int(30 * frac)
+    print(f"\r{label}: [{bar:<30}] {100 * frac:5.1f}%  {elapsed:6.1f} s", end="", file=sys.stderr, flush=True)

@@ -1,0 +1,231 @@
+"""Parameter classes of the C-EPS plant (every field: SI unit, meaning, range).
+
+The default values live in ``plant/params/default.toml`` (DESIGN.md section 4);
+no value is written in code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ceps_ctrl.lugre import LuGre
+from ceps_ctrl.params import int_param, param
+
+
+@dataclass(frozen=True)
+class SteeringWheel:
+    J_sw: float = param("kg*m^2", "steering-wheel inertia", gt=0)
+
+
+@dataclass(frozen=True)
+class TorsionBar:
+    k_tb: float = param("N*m/rad", "torsion-bar stiffness", gt=0)
+    c_tb: float = param("N*m*s/rad", "torsion-bar damping", ge=0)
+
+
+@dataclass(frozen=True)
+class Motor:
+    J_m: float = param("kg*m^2", "rotor inertia", gt=0)
+    k_t: float = param("N*m/A", "torque constant", gt=0)
+    k_bemf: float = param("V*s/rad", "back-EMF constant", gt=0)
+    R_m: float = param("ohm", "winding resistance", gt=0)
+    L_m: float = param("H", "winding inductance", gt=0)
+
+
+@dataclass(frozen=True)
+class PowerStage:
+    V_bat: float = param("V", "battery voltage", gt=0)
+    R_supply: float = param("ohm", "supply (battery + harness) resistance", ge=0)
+    eta_drv: float = param("1", "driver-stage voltage efficiency", gt=0, le=1)
+    i_max: float = param("A", "motor current limit", gt=0)
+
+
+@dataclass(frozen=True)
+class CurrentController:
+    """ECU current loop: PI tuned by pole-zero cancellation, ``K_p = L omega_c``, ``K_i = R omega_c``."""
+
+    omega_c: float = param("rad/s", "current-loop bandwidth", gt=0)
+    K_aw: float = param("1/s", "anti-windup back-calculation gain", ge=0)
+    ff_bemf: float = param("1", "fraction of back-EMF fed forward", ge=0, le=1)
+
+
+@dataclass(frozen=True)
+class Coupling:
+    k: float = param("N*m/rad", "stiffness", gt=0)
+    c: float = param("N*m*s/rad", "damping", ge=0)
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A compliant two-flank tooth contact (DESIGN.md section 3, eqs. 7-12)."""
+
+    k_c: float = param("N/m", "contact stiffness per flank", gt=0)
+    c_c: float = param("N*s/m", "contact damping per flank", ge=0)
+    h0: float = param("m", "preload deflection per flank", ge=0)
+    beta: float = param("rad", "normal pressure angle", gt=0, lt=math.pi / 2)
+    friction: LuGre
+
+
+@dataclass(frozen=True)
+class Worm:
+    J_wg: float = param("kg*m^2", "worm inertia", gt=0)
+    r_wg: float = param("m", "worm pitch radius", gt=0)
+    n_w: float = param("1", "worm gear ratio", gt=1)
+    gamma: float = param("rad", "lead angle", gt=0, lt=math.pi / 2)
+    J_ww: float = param("kg*m^2", "worm wheel + lower column inertia", gt=0)
+    mesh: Mesh
+
+    @property
+    def r_ww(self) -> float:
+        """Worm-wheel pitch radius ``r_ww = n_w r_wg tan(gamma)`` [m]."""
+        from ceps_ctrl import ops
+
+        return self.n_w * self.r_wg * ops.tan(self.gamma)
+
+    def validate(self) -> list[str]:
+        mu = self.mesh.friction.mu_ba
+        limit = math.atan(math.cos(self.mesh.beta) / mu)
+        lock = math.atan(mu / math.cos(self.mesh.beta))
+        if self.gamma <= lock:
+            return [
+                f"gamma: lead angle {math.degrees(self.gamma):.3g} deg is at or below "
+                f"self-locking (mu_ba = {mu:g} locks below {math.degrees(lock):.3g} deg); "
+                "the worm must be back-drivable"
+            ]
+        if self.gamma >= limit:
+            return [
+                f"gamma: lead angle {math.degrees(self.gamma):.3g} deg locks the forward "
+                f"drive (must stay below {math.degrees(limit):.3g} deg for mu_ba = {mu:g})"
+            ]
+        return []
+
+
+@dataclass(frozen=True)
+class Shaft:
+    k: float = param("N*m/rad", "torsional stiffness", gt=0)
+    c: float = param("N*m*s/rad", "torsional damping", ge=0)
+
+
+@dataclass(frozen=True)
+class IntermediateShaft:
+    """Intermediate shaft between two Cardan joints (eqs. 13-14)."""
+
+    k: float = param("N*m/rad", "torsional stiffness", gt=0)
+    c: float = param("N*m*s/rad", "torsional damping", ge=0)
+    J_u1: float = param("kg*m^2", "joint-1 yoke inertia (column side)", gt=0)
+    J_u2: float = param("kg*m^2", "joint-2 yoke inertia (pinion side)", gt=0)
+    bend_u1: float = param("rad", "joint-1 bend angle", ge=0, lt=math.pi / 4)
+    bend_u2: float = param("rad", "joint-2 bend angle", ge=0, lt=math.pi / 4)
+    phase_u1: float = param("rad", "joint-1 input yoke angle to its bend plane at theta_u1 = 0")
+    yoke_phase: float = param("rad", "angle between the shaft's two yokes (0 = phased to cancel)")
+
+
+@dataclass(frozen=True)
+class RackPinion:
+    """Crossed-helical rack and pinion: pinion helix ``helix_p``, rack tooth angle ``helix_r``."""
+
+    J_p: float = param("kg*m^2", "pinion inertia", gt=0)
+    r_p: float = param("m", "pinion pitch radius", gt=0)
+    helix_p: float = param("rad", "pinion helix angle", ge=0, lt=math.pi / 2)
+    helix_r: float = param("rad", "rack tooth angle", ge=0, lt=math.pi / 2)
+    m_r: float = param("kg", "rack mass", gt=0)
+    mesh: Mesh
+
+    def validate(self) -> list[str]:
+        mu = self.mesh.friction.mu_ba
+        cb = math.cos(self.mesh.beta)
+        if cb * math.cos(self.helix_p) <= mu * math.sin(self.helix_p):
+            return ["helix_p: the rack cannot back-drive the pinion at this helix angle and mu_ba"]
+        return []
+
+
+@dataclass(frozen=True)
+class Yoke:
+    preload: float = param("N", "rack-guide (yoke) preload", ge=0)
+    friction: LuGre
+
+
+@dataclass(frozen=True)
+class Bearing:
+    """A rolling bearing: LuGre friction at radius ``r_b`` under preload plus the mesh reaction."""
+
+    preload: float = param("N", "bearing preload", ge=0)
+    r_b: float = param("m", "effective friction radius", gt=0)
+    friction: LuGre
+
+
+@dataclass(frozen=True)
+class Bearings:
+    motor: Bearing
+    worm: Bearing
+    worm_wheel: Bearing
+    pinion: Bearing
+
+
+@dataclass(frozen=True)
+class RackPort:
+    """Rack load ``F_load = F_ld + k_ld x_r + c_ld v_r`` (``F_ld`` is an input)."""
+
+    k_ld: float = param("N/m", "load spring stiffness", ge=0)
+    c_ld: float = param("N*s/m", "load damping", ge=0)
+
+
+@dataclass(frozen=True)
+class DriverRig:
+    """Stiff rig of the angle-driven driver port: ``T_sw = k_rig (theta_ref - theta_sw) + c_rig (...)``."""
+
+    k_rig: float = param("N*m/rad", "rig stiffness", gt=0)
+    c_rig: float = param("N*m*s/rad", "rig damping", ge=0)
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Tolerances of the smooth primitives (documented accuracy of the model)."""
+
+    v_eps: float = param("m/s", "smooth-|v| tolerance of LuGre slips", gt=0)
+    N_eps: float = param("N", "smooth no-tension clip width of contact forces", gt=0)
+    P_eps: float = param("W", "smooth sign width of the battery power flow", gt=0)
+    i_eps: float = param("A", "smooth-|i| tolerance of the supply current", gt=0)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A sampled sensor: ``y = q round((s + noise_std w) / q)`` with ``w ~ N(0, 1)``, held at ``rate``."""
+
+    rate: float = param("Hz", "sample rate (the ECU rate or an integer divisor of it)", gt=0)
+    noise_std: float = param("1", "noise standard deviation, in the signal's unit", ge=0)
+    quant: float = param("1", "quantisation step in the signal's unit (0 = none)", ge=0)
+    seed: int = int_param("noise seed", ge=0)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    T_tb: Sensor
+    i_m: Sensor
+    theta_m: Sensor
+    theta_sw: Sensor
+    v_veh: Sensor
+
+
+@dataclass(frozen=True)
+class CepsParams:
+    """The whole C-EPS parameter set."""
+
+    steering_wheel: SteeringWheel
+    torsion_bar: TorsionBar
+    motor: Motor
+    power_stage: PowerStage
+    current_controller: CurrentController
+    motor_coupling: Coupling
+    worm: Worm
+    column_shaft: Shaft
+    intermediate_shaft: IntermediateShaft
+    pinion_shaft: Shaft
+    rack_pinion: RackPinion
+    yoke: Yoke
+    bearings: Bearings
+    rack_port: RackPort
+    driver_rig: DriverRig
+    numerics: Numerics
+    sensors: Sensors

@@ -1,0 +1,142 @@
+"""The ``ceps-ctrl`` command line.
+
+Every user error (bad file, unknown key, wrong unit, unknown study, unwritable
+folder) is one message on stderr and exit status 2; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from ceps_ctrl import params as P
+from ceps_ctrl.errors import CepsError, ParameterError
+
+
+def _plant_params(path: str | None):
+    from plant.ceps import default_params_path, load_params
+
+    return load_params(path), str(path or default_params_path())
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    from ceps_ctrl import lugre
+    from plant.ceps import default_params_path
+
+    path = args.file or str(default_params_path())
+    p, _ = _plant_params(path)
+    if args.action == "check":
+        names = {
+            "worm.mesh": p.worm.mesh.friction,
+            "rack_pinion.mesh": p.rack_pinion.mesh.friction,
+            "yoke": p.yoke.friction,
+            "bearings.motor": p.bearings.motor.friction,
+            "bearings.worm": p.bearings.worm.friction,
+            "bearings.worm_wheel": p.bearings.worm_wheel.friction,
+            "bearings.pinion": p.bearings.pinion.friction,
+        }
+        weak = [n for n, f in names.items() if not lugre.is_passive(f)]
+        for n in weak:
+            print(f"warning: {n}.friction may not be passive (see ceps_ctrl.lugre.is_passive)", file=sys.stderr)
+        print(f"{path}: ok ({len(P.leaves(p))} values)")
+        return 0
+    tree = P.describe(p)
+    if args.json:
+        print(json.dumps(tree, indent=2))
+    else:
+        for name, spec, v in P.leaves(p):
+            unit = "" if spec.kind in ("choice", "int") else f" {spec.unit}"
+            print(f"{name} = {v}{unit}    # {spec.doc}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from controllers.standard_map import load_params as load_map
+    from studies import scenario as S
+    from studies.plots import time_plot
+    from studies.runner import simulate
+
+    sc = S.load(args.scenario)
+    p, p_src = _plant_params(args.params)
+    p = P.replace(p, **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
+    cp = load_map(args.controller)
+    out = Path(args.out)
+    _check_writable(out)
+    t0 = time.perf_counter()
+    ts = simulate(p, cp, sc.duration, S.profiles(sc), sc.driver_port, sc.integration.options(progress=True))
+    wall = time.perf_counter() - t0
+    ts.meta.update(
+        {
+            "scenario": P.describe(sc),
+            "scenario_file": str(args.scenario),
+            "parameter_set": {"source": p_src, "values": P.describe(p)},
+            "wall_time_s": wall,
+        }
+    )
+    csv, js = ts.write(out, "timeseries")
+    fig = time_plot(ts, ["T_sw", "T_tb", "theta_sw", "i_m", "x_r"], title=Path(args.scenario).stem)
+    fig_path = out / "timeseries.png"
+    fig.savefig(fig_path, dpi=120, bbox_inches="tight")
+    print(f"simulated {sc.duration:g} s in {wall:.2f} s wall time")
+    print(f"wrote {csv}, {js}, {fig_path}")
+    return 0
+
+
+def _check_writable(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise CepsError(f"cannot write to output folder {out}: {exc.strerror}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="ceps-ctrl", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    pp = sub.add_parser("params", help="check or show a plant parameter set")
+    pp.add_argument("action", choices=("check", "show"))
+    pp.add_argument("file", nargs="?", help="TOML file (default: the shipped set)")
+    pp.add_argument("--json", action="store_true", help="show: the resolved tree in SI as JSON")
+    pp.set_defaults(func=cmd_params)
+
+    ps = sub.add_parser("simulate", help="run a closed-loop scenario")
+    ps.add_argument("scenario", help="scenario TOML file")
+    ps.add_argument("--out", required=True, help="output folder")
+    ps.add_argument("--params", help="plant parameter file (default: shipped)")
+    ps.add_argument("--controller", help="standard-map parameter file (default: shipped)")
+    ps.set_defaults(func=cmd_simulate)
+
+    from studies import commands
+
+    commands.add_commands(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ParameterError as exc:
+        for line in str(exc).splitlines():
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    except CepsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
