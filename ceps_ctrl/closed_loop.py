@@ -69,8 +69,8 @@ class SimOptions:
     """
 
     method: str = "rodas3"
-    rtol: float = 1e-5
-    max_steps: int = 40
+    rtol: float = 1e-4
+    max_steps: int = 200
     chunk: int = 250
     progress: bool = False
 
@@ -129,6 +129,15 @@ class ClosedLoop:
         xc_next, cy = ct.F(xc, ct_in, pc)
         cmd = ca.vertcat(*[cy[ct.output_names.index(n)] for n in self.commands])
         u = self._assemble_u(exo, cmd)
+        y_full = pl.h(x, u, p)
+        # the discrete part alone, for the continuous reference integration
+        self.discrete_part = ca.Function(
+            "cl_discrete",
+            [x, xc, mh, exo, w, mask, p, pc],
+            [u, xc_next, meas, y_full, cy],
+            ["x", "xc", "m_held", "exo", "w", "mask", "p", "pc"],
+            ["u", "xc_next", "meas", "y", "cy"],
+        )
         K = opt.max_steps
         rep = lambda v: ca.repmat(v, 1, K)  # noqa: E731 - inputs held over all attempts
         xs, ts, hs = attempts(x, 0.0, h0, rep(u), rep(p), Ts, rep(atol), rtol)
@@ -136,7 +145,6 @@ class ClosedLoop:
         t_prev = ca.horzcat(0.0, ts[:-1])
         n_acc = ca.sum2(ts > t_prev)
         n_try = ca.sum2(t_prev < Ts * (1.0 - 1e-12))
-        y_full = pl.h(x, u, p)
         sample = ca.Function(
             "cl_sample",
             [x, xc, mh, h0, exo, w, mask, p, pc, atol, rtol],
@@ -159,6 +167,10 @@ class ClosedLoop:
                 parts.append(exo[self.exogenous.index(n)])
         return ca.vertcat(*parts)
 
+    def compile(self) -> ca.Function:
+        """Compile (or load from the cache) the chunk function now; returns it."""
+        return self.chunk_function
+
     @property
     def chunk_function(self) -> ca.Function:
         """The compiled chunk function (compiled on first use, then cached on disk)."""
@@ -167,6 +179,39 @@ class ClosedLoop:
         return self._chunk
 
     # -------------------------------------------------------------------- run
+    def _prepare(self, duration: float, exogenous: Callable, label: str) -> tuple:
+        Ts = self.controller.Ts
+        n = int(math.ceil(duration / Ts - 1e-9))
+        if n <= 0:
+            raise SimulationError(f"{label}: duration {duration} s is shorter than one sample ({Ts} s)")
+        n_chunks = int(math.ceil(n / self.options.chunk))
+        n_tot = n_chunks * self.options.chunk
+        t = np.arange(n_tot) * Ts
+        prof = exogenous(t)
+        missing = [e for e in self.exogenous if e not in prof]
+        if missing:
+            raise SimulationError(f"{label}: no profile for inputs {missing}; expected {self.exogenous}")
+        exo = np.vstack([np.broadcast_to(np.asarray(prof[e], float), t.shape) for e in self.exogenous])
+        w, mask = self._sensor_sequences(n_tot, Ts)
+        return n, n_chunks, t, exo, w, mask
+
+    def _package(
+        self, t: np.ndarray, n: int, X: np.ndarray, Y: np.ndarray, M: np.ndarray, C: np.ndarray
+    ) -> TimeSeries:
+        pl, ct = self.plant, self.controller
+        signals: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
+        for i, s in enumerate(pl.outputs):
+            signals[s.name], units[s.name] = Y[i, :n], s.unit
+        for i, c in enumerate(self.channels):
+            signals[c.name], units[c.name] = M[i, :n], pl.unit("output", c.source)
+        for i, s in enumerate(ct.outputs):
+            signals[f"ctrl.{s.name}"], units[f"ctrl.{s.name}"] = C[i, :n], s.unit
+        ts = TimeSeries(t=t[:n], signals=signals, units=units)
+        ts.final_state = dict(zip(pl.state_names, X[:, n], strict=True))
+        ts.states = {nm: X[i, :n] for i, nm in enumerate(pl.state_names)}
+        return ts
+
     def run(
         self,
         duration: float,
@@ -178,7 +223,7 @@ class ClosedLoop:
         x_scale: np.ndarray | None = None,
         label: str = "simulation",
     ) -> TimeSeries:
-        """Simulate ``duration`` seconds.
+        """Simulate ``duration`` seconds with the compiled code.
 
         Args:
             duration: simulated time [s] (rounded up to whole samples).
@@ -187,22 +232,13 @@ class ClosedLoop:
             x0, xc0: initial states (zeros when None).
             x_scale: typical magnitude of each state (absolute tolerance ``rtol * x_scale``).
         Returns:
-            A :class:`TimeSeries` with plant outputs, sensor samples and controller outputs.
+            A :class:`TimeSeries` with plant outputs, sensor samples (channel names) and
+            controller outputs (``ctrl.<name>``); ``states`` holds the state trajectories.
         """
         pl, ct, opt = self.plant, self.controller, self.options
         Ts = ct.Ts
-        n = int(math.ceil(duration / Ts - 1e-9))
-        if n <= 0:
-            raise SimulationError(f"duration {duration} s is shorter than one sample ({Ts} s)")
-        n_chunks = int(math.ceil(n / opt.chunk))
-        n_tot = n_chunks * opt.chunk
-        t = np.arange(n_tot) * Ts
-        prof = exogenous(t)
-        missing = [e for e in self.exogenous if e not in prof]
-        if missing:
-            raise SimulationError(f"no profile for exogenous inputs {missing}; expected {self.exogenous}")
-        exo = np.vstack([np.broadcast_to(np.asarray(prof[e], float), t.shape) for e in self.exogenous])
-        w, mask = self._sensor_sequences(n_tot, Ts)
+        n, n_chunks, t, exo, w, mask = self._prepare(duration, exogenous, label)
+        n_tot = t.size
         x = np.zeros(pl.nx) if x0 is None else np.asarray(x0, float)
         xc = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
         mh = np.zeros(len(self.channels))
@@ -238,15 +274,7 @@ class ClosedLoop:
                 _progress(label, (k + 1) / n_chunks, time.perf_counter() - t0)
         if opt.progress:
             print(file=sys.stderr)
-        signals: dict[str, np.ndarray] = {}
-        units: dict[str, str] = {}
-        for i, s in enumerate(pl.outputs):
-            signals[s.name], units[s.name] = Y[i, :n], s.unit
-        for i, c in enumerate(self.channels):
-            signals[c.name], units[c.name] = M[i, :n], pl.unit("output", c.source)
-        for i, s in enumerate(ct.outputs):
-            signals[f"ctrl.{s.name}"], units[f"ctrl.{s.name}"] = C[i, :n], s.unit
-        ts = TimeSeries(t=t[:n], signals=signals, units=units)
+        ts = self._package(t, n, X, Y, M, C)
         ts.meta["integrator"] = {
             "method": opt.method,
             "rtol": opt.rtol,
@@ -255,9 +283,61 @@ class ClosedLoop:
             "max_steps_in_a_sample": int(NS[1, :n].max()),
         }
         self.last_step_counts = NS[:, :n]
-        ts.final_state = dict(zip(pl.state_names, X[:, n], strict=True))
-        ts.states = {nm: X[i, :n] for i, nm in enumerate(pl.state_names)}
         return ts
+
+    def run_reference(
+        self,
+        duration: float,
+        exogenous: Callable[[np.ndarray], Mapping[str, np.ndarray]],
+        p: np.ndarray,
+        pc: np.ndarray,
+        x0: np.ndarray | None = None,
+        x_scale: np.ndarray | None = None,
+        rtol: float = 1e-10,
+        label: str = "reference",
+    ) -> TimeSeries:
+        """The same closed loop integrated by CVODES (BDF), restarted at every sample.
+
+        The discrete part (sensors, controller) is the same CasADi Function as in
+        :meth:`run`; only the integration of the plant over each sample differs, so
+        the two agree to the integrators' accuracy. Slow (one CVODES restart per
+        sample): meant for accuracy checks. Absolute tolerance ``rtol * x_scale``.
+        """
+        pl, ct = self.plant, self.controller
+        Ts = ct.Ts
+        n, _, t, exo, w, mask = self._prepare(duration, exogenous, label)
+        us, ps = ca.SX.sym("u", pl.nu), ca.SX.sym("p", len(pl.param_names))
+        scale = np.ones(pl.nx) if x_scale is None else np.asarray(x_scale, float)
+        # integrate scaled states z = x / scale so one absolute tolerance fits all
+        zs = ca.SX.sym("z", pl.nx)
+        integ = ca.integrator(
+            "reference",
+            "cvodes",
+            {"x": zs, "p": ca.vertcat(us, ps), "ode": pl.f(zs * scale, us, ps) / scale},
+            0.0,
+            Ts,
+            {"reltol": rtol, "abstol": rtol, "max_num_steps": 100000},
+        )
+        disc = self.discrete_part
+        x = np.zeros(pl.nx) if x0 is None else np.asarray(x0, float)
+        xc = np.zeros(len(ct.states))
+        mh = np.zeros(len(self.channels))
+        Y = np.empty((pl.ny, n))
+        M = np.empty((len(self.channels), n))
+        C = np.empty((len(ct.outputs), n))
+        X = np.empty((pl.nx, n + 1))
+        X[:, 0] = x
+        for k in range(n):
+            u, xc_n, meas, y, cy = (
+                np.array(v).ravel() for v in disc(x, xc, mh, exo[:, k], w[:, k], mask[:, k], p, pc)
+            )
+            try:
+                x = scale * np.array(integ(x0=x / scale, p=np.concatenate([u, p]))["xf"]).ravel()
+            except RuntimeError as exc:
+                raise SimulationError(f"{label}: CVODES failed at t = {k * Ts:.4f} s ({exc})") from None
+            X[:, k + 1], Y[:, k], M[:, k], C[:, k] = x, y, meas, cy
+            xc, mh = xc_n, meas
+        return self._package(t, n, X, Y, M, C)
 
     def _sensor_sequences(self, n: int, Ts: float) -> tuple[np.ndarray, np.ndarray]:
         w = np.zeros((len(self.channels), n))

@@ -40,7 +40,9 @@ def cmd_params(args: argparse.Namespace) -> int:
         }
         weak = [n for n, f in names.items() if not lugre.is_passive(f)]
         for n in weak:
-            print(f"warning: {n}.friction may not be passive (see ceps_ctrl.lugre.is_passive)", file=sys.stderr)
+            print(
+                f"warning: {n}.friction may not be passive (see ceps_ctrl.lugre.is_passive)", file=sys.stderr
+            )
         print(f"{path}: ok ({len(P.leaves(p))} values)")
         return 0
     tree = P.describe(p)

@@ -20,7 +20,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     st = sub.add_parser("study", help="run a study (or 'all') and write figures, data, metrics")
     st.add_argument("name", help="study name, or 'all'")
     st.add_argument("--out", required=True, help="output folder")
-    st.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario value")
+    st.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario value"
+    )
     st.add_argument("--params", help="plant parameter file (default: shipped)")
     st.add_argument("--jobs", type=int, default=1, help="parallel processes for independent cases")
     st.set_defaults(func=cmd_study)

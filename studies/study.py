@@ -166,7 +166,9 @@ def write_result(
         meta = {
             "study": study.name,
             "title": study.title,
-            "metrics": {k: {"value": m.value, "unit": m.unit, "doc": m.doc} for k, m in result.metrics.items()},
+            "metrics": {
+                k: {"value": m.value, "unit": m.unit, "doc": m.doc} for k, m in result.metrics.items()
+            },
             "notes": result.notes,
             "scenario": P.describe(ctx.scenario),
             "parameter_set": {"source": params_source, "values": P.describe(ctx.plant)},
