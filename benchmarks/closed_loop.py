@@ -67,7 +67,7 @@ def scipy_baseline(
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 s instead of 10 s")
-    ap.add_argument("--rtol", type=float, default=1e-7, help="ceps-ctrl tolerance")
+    ap.add_argument("--rtol", default="1e-4,1e-6,1e-7", help="ceps-ctrl tolerances, comma separated")
     ap.add_argument("--max-steps", type=int, default=2000, help="ceps-ctrl step attempts per sample at most")
     args = ap.parse_args()
     sc = S.load(SCENARIO)
@@ -78,11 +78,17 @@ def main() -> None:
     if noisy:
         raise SystemExit(f"the scipy baseline assumes ideal sensors; these are not: {noisy}")
     profiles = S.profiles(sc)
-    cl = closed_loop_for(plant_p, ctrl_p, "torque", SimOptions(rtol=args.rtol, max_steps=args.max_steps))
+    rtols = [float(r) for r in args.rtol.split(",")]
+    loops = {
+        r: closed_loop_for(plant_p, ctrl_p, "torque", SimOptions(rtol=r, max_steps=args.max_steps))
+        for r in rtols
+    }
+    cl = loops[rtols[0]]
+    for loop in loops.values():
+        loop.compile()  # outside the timing
     m = cl.plant
     p, pc = m.pvec(plant_p), cl.controller.pvec(ctrl_p)
     scale = m.vector("state", state_scales(plant_p))
-    cl.compile()  # outside the timing
     print(f"scenario {SCENARIO}, {duration:g} s, ECU {1 / cl.controller.Ts:g} Hz")
 
     t0 = time.perf_counter()
@@ -91,10 +97,14 @@ def main() -> None:
     print(f"reference CVODES rtol 1e-10 restarted per sample: {t_ref:8.2f} s")
 
     runs = []
-    t0 = time.perf_counter()
-    ours = cl.run(duration, profiles, p, pc, x_scale=scale)
-    t_ours = time.perf_counter() - t0
-    runs.append(("ceps-ctrl compiled Rosenbrock", t_ours, ours["theta_sw"]))
+    ours_runs = []
+    for r, loop in loops.items():
+        t0 = time.perf_counter()
+        ts = loop.run(duration, profiles, p, pc, x_scale=scale)
+        wall = time.perf_counter() - t0
+        err = float(np.max(np.abs(ts["theta_sw"] - ref["theta_sw"])))
+        ours_runs.append((r, wall, err, ts))
+        runs.append((f"ceps-ctrl compiled Rosenbrock rtol {r:g}", wall, ts["theta_sw"]))
 
     t0 = time.perf_counter()
     cv = cl.run_reference(duration, profiles, p, pc, x_scale=scale, rtol=1e-6)
@@ -105,13 +115,14 @@ def main() -> None:
     t_scipy = time.perf_counter() - t0
     runs.append(("scipy solve_ivp BDF + Python RHS", t_scipy, th_scipy))
 
-    err_ours = 0.0
     for label, wall, th in runs:
         err = float(np.max(np.abs(th - ref["theta_sw"])))
-        if label.startswith("ceps-ctrl"):
-            err_ours = err
-        print(f"{label:40s} {wall:8.2f} s   max |theta_sw - ref| = {err:.2e} rad")
-    print(f"ceps-ctrl integrator: {ours.meta['integrator']}")
+        print(f"{label:44s} {wall:8.2f} s   max |theta_sw - ref| = {err:.2e} rad")
+    for r, _, _, ts in ours_runs:
+        print(f"ceps-ctrl rtol {r:g} integrator: {ts.meta['integrator']}")
+    # headline: the fastest run within 1e-4 rad, else the most accurate one
+    good = [o for o in ours_runs if o[2] <= 1e-4]
+    _, t_ours, err_ours, _ = min(good, key=lambda o: o[1]) if good else min(ours_runs, key=lambda o: o[2])
     print(
         f"RESULT speedup_vs_scipy_bdf={t_scipy / t_ours:.1f} realtime_factor={duration / t_ours:.1f} "
         f"max_angle_error_rad={err_ours:.2e}"

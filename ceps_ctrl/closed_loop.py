@@ -195,6 +195,15 @@ class ClosedLoop:
         w, mask = self._sensor_sequences(n_tot, Ts)
         return n, n_chunks, t, exo, w, mask
 
+    def _buffers(self, n: int, x0: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Arrays for states (n + 1 columns, the first x0), outputs, sensor samples, controller outputs."""
+        X = np.empty((self.plant.nx, n + 1))
+        X[:, 0] = x0
+        Y = np.empty((self.plant.ny, n))
+        M = np.empty((len(self.channels), n))
+        C = np.empty((len(self.controller.outputs), n))
+        return X, Y, M, C
+
     def _package(
         self, t: np.ndarray, n: int, X: np.ndarray, Y: np.ndarray, M: np.ndarray, C: np.ndarray
     ) -> TimeSeries:
@@ -245,12 +254,8 @@ class ClosedLoop:
         atol = opt.rtol * (np.ones(pl.nx) if x_scale is None else np.asarray(x_scale, float))
         h = Ts
         fn = self.chunk_function
-        Y = np.empty((pl.ny, n_tot))
-        M = np.empty((len(self.channels), n_tot))
-        C = np.empty((len(ct.outputs), n_tot))
-        X = np.empty((pl.nx, n_tot + 1))
+        X, Y, M, C = self._buffers(n_tot, x)
         NS = np.zeros((2, n_tot))
-        X[:, 0] = x
         t0 = time.perf_counter()
         for k in range(n_chunks):
             sl = slice(k * opt.chunk, (k + 1) * opt.chunk)
@@ -322,11 +327,7 @@ class ClosedLoop:
         x = np.zeros(pl.nx) if x0 is None else np.asarray(x0, float)
         xc = np.zeros(len(ct.states))
         mh = np.zeros(len(self.channels))
-        Y = np.empty((pl.ny, n))
-        M = np.empty((len(self.channels), n))
-        C = np.empty((len(ct.outputs), n))
-        X = np.empty((pl.nx, n + 1))
-        X[:, 0] = x
+        X, Y, M, C = self._buffers(n, x)
         for k in range(n):
             u, xc_n, meas, y, cy = (
                 np.array(v).ravel() for v in disc(x, xc, mh, exo[:, k], w[:, k], mask[:, k], p, pc)

@@ -1,0 +1,97 @@
+"""Steady-state gear efficiency on a rig with one port speed-imposed (worm gear, rack and pinion).
+
+One port turns at an imposed speed (an ideal dynamometer, :mod:`plant.rigs`), the
+other is a free body loaded by a constant external effort. In steady state the
+port powers are ``P_dyn = T_dyn omega_imp`` (supplied by the dynamometer) and
+``P_ext = E_ext v_free`` (supplied by the external effort); the one that is
+positive drives, and the efficiency is
+
+    eta = -min(P_dyn, P_ext) / max(P_dyn, P_ext)     [1]
+
+Both are means over the last ``fraction`` of the run, which averages out the
+decaying mesh oscillation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ceps_ctrl import lugre
+from ceps_ctrl.params import int_param, param
+from plant import rigs
+from plant.ceps import state_scales
+from studies.standard._rigsim import RigIntegration, simulate_rig, steady_mean
+
+
+@dataclass(frozen=True)
+class SteadyRun:
+    """How long each steady-state case runs and what part is averaged."""
+
+    duration: float = param("s", "simulated time per case", gt=0)
+    samples: int = int_param("output samples per case", ge=10)
+    fraction: float = param("1", "trailing fraction of the run that is averaged", gt=0, le=1)
+
+
+# rig name -> (model factory, imposed-speed input, external-effort input,
+#              dynamometer-effort output, free-body speed output)
+RIGS = {
+    "worm": (rigs.worm_rig, "omega_ww", "T_wg", "T_ww", "omega_wg"),
+    "rack": (rigs.rack_rig, "omega_p", "F_r", "T_p", "v_r"),
+}
+
+
+@dataclass(frozen=True)
+class EffCase:
+    """One efficiency case: imposed speed [rad/s], external effort [N m or N]."""
+
+    plant: Any
+    rig: str
+    omega_imp: float
+    effort: float
+    run: SteadyRun
+    tol: RigIntegration
+
+
+def kinematic_ratio(rig: str, plant: Any) -> float:
+    """Free-body speed per imposed speed at zero mesh deflection [rad/rad or m/rad].
+
+    Worm: ``omega_wg / omega_ww = n_w``. Rack: ``v_r / omega_p = r_p cos(helix_p) / cos(helix_r)``
+    (constant approach ``q_a s_a = q_b s_b``).
+    """
+    if rig == "worm":
+        return plant.worm.n_w
+    rp = plant.rack_pinion
+    return rp.r_p * np.cos(rp.helix_p) / np.cos(rp.helix_r)
+
+
+def run_case(case: EffCase) -> dict[str, float]:
+    """Simulate one case; return mean port efforts, speeds, slip speed and efficiency."""
+    factory, u_imp, u_eff, y_dyn, y_free = RIGS[case.rig]
+    model = factory()
+    scales = {k: v for k, v in state_scales(case.plant).items() if k in model.state_names}
+    t = np.linspace(0.0, case.run.duration, int(case.run.samples))
+    free_speed = kinematic_ratio(case.rig, case.plant) * case.omega_imp
+    free_state = "omega_wg" if case.rig == "worm" else "v_r"
+    r = simulate_rig(
+        model, case.plant, t, {u_imp: case.omega_imp, u_eff: case.effort}, {free_state: free_speed},
+        scales, case.tol,
+    )
+    f = case.run.fraction
+    T_dyn, v_free = steady_mean(r, y_dyn, f), steady_mean(r, y_free, f)
+    P_dyn, P_ext = T_dyn * case.omega_imp, case.effort * v_free
+    eta = -min(P_dyn, P_ext) / max(P_dyn, P_ext)
+    return {
+        "T_dyn": T_dyn, "v_free": v_free, "P_dyn": P_dyn, "P_ext": P_ext, "eta": eta,
+        "v_s": steady_mean(r, "v_s", f),
+    }
+
+
+def closed_form(geo: Any, mesh: Any, v_s: float) -> tuple[float, float]:
+    """Constant-mu closed forms at ``mu = mu_ss(v_s)`` (mesh docstring) [1]."""
+    from plant.components.mesh import efficiency_closed_form
+
+    mu = float(lugre.steady_state(v_s, mesh.friction))
+    return efficiency_closed_form(geo, mesh.beta, mu)

@@ -1,0 +1,68 @@
+"""Standard-test studies against hand calculations (reduced resolution)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from plant.ceps import load_params
+from studies.standard import lissajous, motor_quadrants, motor_steps, worm_efficiency
+from studies.standard._motor import MotorCase, run_motor
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return load_params()
+
+
+def test_worm_efficiency_matches_closed_forms_above_preload(plant):
+    sc = worm_efficiency.STUDY.scenario({"loads": [1.0, 10.0, 30.0], "steady.duration": "0.2 s",
+                                         "steady.samples": 801})
+    d = worm_efficiency.sweep(plant, sc, show=False)
+    g, beta = plant.worm.gamma, plant.worm.mesh.beta
+    mu = plant.worm.mesh.friction.mu_c  # sliding at 0.36 m/s >> v_sb: g(v) = mu_c
+    fwd = (math.cos(beta) - mu * math.tan(g)) / (math.cos(beta) + mu / math.tan(g))
+    back = (math.cos(beta) - mu / math.tan(g)) / (math.cos(beta) + mu * math.tan(g))
+    hi = d["load"] >= 5.0  # preload force 2 k_c h0 = 100 N ~ 4 N m at the wheel
+    assert d["eta_fwd"][hi] == pytest.approx(fwd, rel=0.02)
+    assert d["eta_back"][hi] == pytest.approx(back, rel=0.02)
+    assert all(d["eta_back"][hi] < d["eta_fwd"][hi])
+    assert all(d["eta_fwd"] < 1.0) and all(d["eta_back"] < 1.0)
+
+
+def test_motor_quadrants_characteristic_points(plant):
+    sc = motor_quadrants.STUDY.scenario({"speeds": 41})
+    d = motor_quadrants.sweep(plant, sc, show=False)
+    pts = motor_quadrants.characteristic_points(d, sc)
+    m, ps = plant.motor, plant.power_stage
+    V0 = ps.eta_drv * ps.V_bat  # available voltage at zero current
+    V = ps.eta_drv * (ps.V_bat - ps.R_supply * ps.i_max)
+    assert pts["omega_0"] == pytest.approx(V0 / m.k_bemf, rel=0.02)
+    assert pts["T_stall"] == pytest.approx(m.k_t * ps.i_max, rel=0.02)
+    assert pts["omega_c"] == pytest.approx((V - m.R_m * ps.i_max) / m.k_bemf, rel=0.02)
+    # driven quadrant (II): the +i_max torque holds at negative speed, independent of speed
+    w = d["omega_m"]
+    sel = (w < 0) & (w > -pts["omega_0"])
+    assert d["T_pos"][sel] == pytest.approx(m.k_t * ps.i_max, rel=0.02)
+
+
+def test_motor_step_is_first_order(plant):
+    sc = motor_steps.STUDY.scenario({})
+    t = tuple(i * 1e-5 for i in range(1001))
+    r = run_motor(MotorCase(plant, 1.0 / plant.motor.k_t, 0.0, t, sc.integration))
+    tr, overshoot = motor_steps.step_metrics(r.t, r.y["T_m"], 0.1, 0.9)
+    assert tr == pytest.approx(math.log(9.0) / plant.current_controller.omega_c, rel=0.05)
+    assert overshoot < 0.01
+    assert r.y["T_m"][-1] == pytest.approx(1.0, rel=1e-3)
+
+
+def test_lissajous_loops_closed_with_positive_hysteresis(plant):
+    sc = lissajous.STUDY.scenario({"frequencies": [0.5, 1.0], "settle": "3 s"})
+    for r in lissajous.run_all(plant, sc, show=False):
+        m = r["metrics"]
+        assert m["closure"] < 0.05  # periodic steady state
+        assert m["hysteresis"] > 0.0
+        assert m["deadband"] > 0.0
+        # loop area is bounded by the enclosing rectangle 2 A x 2 peak
+        assert 0 < m["area"] < 4 * sc.torque_amplitude * m["peak_angle"]
