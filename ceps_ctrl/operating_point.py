@@ -1,0 +1,310 @@
+"""Operating points: equilibria and steady (constant-rate) conditions of a named model.
+
+A steady condition of ``x' = f(x, u, p)`` is found by solving, for the unknowns
+``z = (states not held fixed, inputs declared free)``, the equations::
+
+    f_i(x, u, p) = 0                       for the states in ``zero_rates``
+    d/dt (sum_j w_j y_j) = (dh/dx f) w = 0  for each weighted output combination in
+                                           ``steady_outputs`` (e.g. spring torques)
+    x_i = value                            for the states in ``targets``
+
+An equilibrium is the case with every rate zero. A *steady sliding* condition
+keeps the positions moving at a set rate while forces, currents and friction
+states stand still: its linearisation is time-invariant as long as the model
+depends on absolute positions only through relative displacements (the Cardan
+joints' ratio is the exception; it is evaluated at the angle where the point is
+taken).
+
+Friction regime (LuGre, :mod:`ceps_ctrl.lugre`): *at rest* the slip ``v = 0`` and
+``p' = v - sigma0 |v| p / g(v)`` has ``dp'/dp = 0`` (the smooth ``|v|`` has zero
+slope at 0), so each bristle state is an integrator of slip (an eigenvalue at 0)
+and the friction ``mu = sigma0 p + sigma1 p' + sigma2 v`` linearises to the
+presliding spring ``sigma0`` and damper ``sigma1 + sigma2``. At rest the bristle
+states are not determined by the equations (any ``|sigma0 p| < mu_ba`` holds still):
+the caller fixes them (``fixed_states``). *Sliding* at slip ``v``, the bristle state
+relaxes with rate ``sigma0 |v| / g(v)`` towards ``g(v) sign(v) / sigma0``; eliminating
+it quasi-statically (:func:`ceps_ctrl.linearize.residualize`) leaves the slope of
+the steady-state curve ``d mu_ss / dv = g'(v) sign(v) + sigma2``; the full
+linearisation keeps the fast bristle pole instead.
+
+Controller in the loop: a discrete controller fed by sensors that sample plant
+outputs ``m = y[src]`` is replaced by its *settled response to the sampled ramp*
+``m_k = m0 + (k - N) Ts m'`` (``m' = dh/dx f``): the controller is unrolled
+symbolically over ``N = n_settle`` samples from ``xc = 0``, its command output at
+sample ``N`` drives the plant input of the same name, and ``xc_N`` is reported.
+This is exact for controllers whose transients decay within ``N`` samples and
+whose steady output is constant under ramping inputs (e.g. speed by difference).
+
+The solver is Gauss-Newton with backtracking on scaled variables and residuals
+(scales from the caller); a failure raises :class:`OperatingPointError` naming the
+equation with the largest residual and where the search stopped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ceps_ctrl.errors import CepsError
+from ceps_ctrl.model import DiscreteModel, Model
+
+
+class OperatingPointError(CepsError):
+    """No operating point was found; the message says why and where the search stopped."""
+
+
+@dataclass(frozen=True)
+class ControllerLoop:
+    """A discrete controller closed around the plant for the operating-point search.
+
+    Attributes:
+        model: the controller; pc: its parameter vector.
+        sensors: controller input name -> plant output name it samples.
+        n_settle: samples the controller is unrolled over (its transients must decay).
+    """
+
+    model: DiscreteModel
+    pc: np.ndarray
+    sensors: Mapping[str, str]
+    n_settle: int
+
+
+@dataclass(frozen=True)
+class SteadySpec:
+    """What is held, what is free and which rates must vanish (module docstring).
+
+    Attributes:
+        fixed_states: state name -> value [state unit] held (not solved for).
+        free_inputs: input names solved for (their value in ``u`` is the initial guess).
+        zero_rates: states whose derivative must be zero.
+        steady_outputs: weighted output combinations whose rate must be zero.
+        targets: state name -> required value (an equation, the state stays free).
+    """
+
+    fixed_states: Mapping[str, float] = field(default_factory=dict)
+    free_inputs: Sequence[str] = ()
+    zero_rates: Sequence[str] = ()
+    steady_outputs: Sequence[Mapping[str, float]] = ()
+    targets: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """A solved operating point.
+
+    Attributes:
+        x, u: plant state and input by name [SI]; xdot: their rates.
+        xc: controller state by name (empty when open loop); c: controller outputs.
+        residual: largest scaled residual at the solution [1]; iterations: Newton steps.
+    """
+
+    x: dict[str, float]
+    u: dict[str, float]
+    xdot: dict[str, float]
+    xc: dict[str, float]
+    c: dict[str, float]
+    residual: float
+    iterations: int
+    regime: dict[str, str] = field(default_factory=dict)
+
+    def x_vec(self, model: Model) -> np.ndarray:
+        return model.vector("state", self.x)
+
+    def u_vec(self, model: Model) -> np.ndarray:
+        return model.vector("input", self.u)
+
+    def xc_vec(self, dm: DiscreteModel) -> np.ndarray:
+        return dm.vector("state", self.xc)
+
+    def sensors(self, loop: ControllerLoop, y: Mapping[str, float]) -> np.ndarray:
+        """Controller input vector at this point, from the plant outputs ``y``."""
+        return np.array([y[loop.sensors[n]] for n in loop.model.input_names])
+
+
+def settled_controller(loop: ControllerLoop, m0: ca.SX, mdot: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """``(xc_N, y_N)`` of the controller unrolled over the sampled ramp (module docstring)."""
+    dm = loop.model
+    Ts, N = dm.Ts, int(loop.n_settle)
+    xc = ca.DM.zeros(len(dm.states))
+    y = None
+    for k in range(N + 1):
+        m = m0 + (k - N) * Ts * mdot
+        xn, y = dm.F(xc, m, loop.pc)
+        if k < N:
+            xc = xn
+    return xc, y
+
+
+def _ydot_function(model: Model) -> ca.Function:
+    """``y' = dh/dx f`` at constant inputs, as a Function of ``(x, u, p)``."""
+    ydot = ca.mtimes(ca.jacobian(model.y_sym, model.x_sym), model.xdot_sym)
+    return ca.Function(f"{model.name}_ydot", [model.x_sym, model.u_sym, model.p_sym], [ydot])
+
+
+def find_steady(
+    model: Model,
+    x0: Mapping[str, float],
+    u: Mapping[str, float],
+    p: np.ndarray,
+    spec: SteadySpec,
+    x_scale: Mapping[str, float],
+    u_scale: Mapping[str, float],
+    controller: ControllerLoop | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 60,
+) -> OperatingPoint:
+    """Solve the steady condition ``spec`` (module docstring).
+
+    Args:
+        x0: initial guess of the state by name [SI]; unnamed states start at 0.
+        u: input values by name (fixed ones and guesses of the free ones) [SI].
+        p: plant parameter vector.
+        x_scale, u_scale: typical magnitude of each state / input (variable scaling).
+        controller: closes the loop through a discrete controller (its commands
+            replace the plant inputs of the same names).
+        tol: convergence threshold on the largest scaled residual [1].
+    Raises:
+        OperatingPointError: singular or non-converging search, with where it stopped.
+    """
+    for n in spec.fixed_states:
+        model.index("state", n)
+    for n in spec.free_inputs:
+        model.index("input", n)
+    for n in list(spec.zero_rates) + list(spec.targets):
+        model.index("state", n)
+    for combo in spec.steady_outputs:
+        for n in combo:
+            model.index("output", n)
+    cmds = [] if controller is None else [n for n in controller.model.output_names if n in model.input_names]
+    free_x = [n for n in model.state_names if n not in spec.fixed_states]
+    free_u = list(spec.free_inputs)
+    clash = [n for n in free_u if n in cmds]
+    if clash:
+        raise OperatingPointError(f"inputs {clash} are set by the controller and cannot also be free")
+    zs = ca.SX.sym("z", len(free_x) + len(free_u))
+    xs, us = [], []
+    for n in model.state_names:
+        xs.append(zs[free_x.index(n)] if n in free_x else ca.SX(float(spec.fixed_states[n])))
+    for n in model.input_names:
+        us.append(zs[len(free_x) + free_u.index(n)] if n in free_u else ca.SX(float(u.get(n, 0.0))))
+    x, uu = ca.vertcat(*xs), ca.vertcat(*us)
+    pp = ca.DM(p)
+    xc_sym = c_sym = None
+    if controller is not None:
+        u_open = uu
+        y_o = model.h(x, u_open, pp)
+        ydot_o = _ydot_function(model)(x, u_open, pp)
+        src = [model.index("output", controller.sensors[n]) for n in controller.model.input_names]
+        m0 = ca.vertcat(*[y_o[i] for i in src])
+        mdot = ca.vertcat(*[ydot_o[i] for i in src])
+        xc_sym, c_sym = settled_controller(controller, m0, mdot)
+        parts = []
+        for n in model.input_names:
+            parts.append(
+                c_sym[controller.model.output_names.index(n)] if n in cmds else uu[model.index("input", n)]
+            )
+        uu = ca.vertcat(*parts)
+    xdot = model.f(x, uu, pp)
+    res, labels = [], []
+    for n in spec.zero_rates:
+        res.append(xdot[model.index("state", n)])
+        labels.append(f"d{n}/dt = 0")
+    if spec.steady_outputs:
+        ydot = _ydot_function(model)(x, uu, pp)
+        for combo in spec.steady_outputs:
+            res.append(sum(w * ydot[model.index("output", n)] for n, w in combo.items()))
+            labels.append("d/dt(" + " + ".join(f"{w:g} {n}" for n, w in combo.items()) + ") = 0")
+    for n, v in spec.targets.items():
+        res.append(x[model.index("state", n)] - v)
+        labels.append(f"{n} = {v:g}")
+    r = ca.vertcat(*res)
+    if r.numel() != zs.numel():
+        raise OperatingPointError(
+            f"{r.numel()} equations for {zs.numel()} unknowns ({len(free_x)} states, free inputs {free_u}): "
+            "fix states or free inputs so that they match"
+        )
+    rf = ca.Function("op_res", [zs], [r, ca.jacobian(r, zs)])
+    zscale = np.array([x_scale.get(n, 1.0) for n in free_x] + [u_scale.get(n, 1.0) for n in free_u])
+    z = np.array([float(x0.get(n, 0.0)) for n in free_x] + [float(u.get(n, 0.0)) for n in free_u])
+    r0, J0 = (np.array(v) for v in rf(z))
+    row = np.max(np.abs(J0 * zscale[None, :]), axis=1)
+    if np.any(row == 0):
+        bad = [labels[i] for i in np.flatnonzero(row == 0)]
+        raise OperatingPointError(f"equations do not depend on any unknown: {bad}")
+    rscale = 1.0 / row
+    it, err = 0, float(np.max(np.abs(r0.ravel() * rscale)))
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
+        rv, J = (np.array(v) for v in rf(z))
+        rv = rv.ravel() * rscale
+        err = float(np.max(np.abs(rv)))
+        if err < tol:
+            break
+        Js = J * rscale[:, None] * zscale[None, :]
+        try:
+            dz = -np.linalg.solve(Js, rv)
+        except np.linalg.LinAlgError:
+            raise OperatingPointError(  # noqa: B904 - the message says where it stopped
+                _where("singular Jacobian", it, err, rv, labels, free_u, z, len(free_x))
+            )
+        t = 1.0
+        while t > 1e-6:
+            zn = z + t * dz * zscale
+            rn = np.array(rf(zn)[0]).ravel() * rscale
+            if np.all(np.isfinite(rn)) and np.linalg.norm(rn) < (1 - 1e-4 * t) * np.linalg.norm(rv):
+                break
+            t *= 0.5
+        else:
+            raise OperatingPointError(
+                _where("line search failed (no descent)", it, err, rv, labels, free_u, z, len(free_x))
+            )
+        z = zn
+    else:
+        rv = np.array(rf(z)[0]).ravel() * rscale
+        raise OperatingPointError(
+            _where(f"no convergence in {max_iter} iterations", it, err, rv, labels, free_u, z, len(free_x))
+        )
+    xv = {
+        n: float(z[free_x.index(n)]) if n in free_x else float(spec.fixed_states[n])
+        for n in model.state_names
+    }
+    xvec = model.vector("state", xv)
+    out_fn = ca.Function("op_out", [zs], [uu] + ([xc_sym, c_sym] if controller else []))
+    res_out = out_fn(z)
+    res_out = [res_out] if not isinstance(res_out, (list, tuple)) else res_out
+    outs = [np.array(o).ravel() for o in res_out]
+    uv = dict(zip(model.input_names, outs[0].tolist(), strict=True))
+    xd = np.array(model.f(xvec, outs[0], p)).ravel()
+    xc, c = {}, {}
+    if controller is not None:
+        xc = dict(zip(controller.model.state_names, outs[1].tolist(), strict=True))
+        c = dict(zip(controller.model.output_names, outs[2].tolist(), strict=True))
+    return OperatingPoint(
+        x=xv,
+        u=uv,
+        xdot=dict(zip(model.state_names, xd.tolist(), strict=True)),
+        xc=xc,
+        c=c,
+        residual=err,
+        iterations=it,
+    )
+
+
+def _where(
+    why: str,
+    it: int,
+    err: float,
+    rv: np.ndarray,
+    labels: list[str],
+    free_u: list[str],
+    z: np.ndarray,
+    nfx: int,
+) -> str:
+    i = int(np.argmax(np.abs(rv)))
+    fu = ", ".join(f"{n} = {z[nfx + k]:.6g}" for k, n in enumerate(free_u))
+    return (
+        f"operating point not found: {why} at iteration {it}; largest scaled residual {err:.3g} "
+        f"in equation '{labels[i]}'" + (f"; free inputs stopped at {fu}" if fu else "")
+    )

@@ -1,0 +1,125 @@
+"""``ceps-ctrl linearize --op FILE --out DIR``: the plant and assist loop linearised at an operating point.
+
+Writes to ``DIR``: ``plant.npz`` / ``plant.json`` (continuous A, B, C, D with state,
+input and output names), ``closed_loop.npz`` / ``closed_loop.json`` (ZOH plant at
+the ECU rate with the discrete standard map, when the operating point has the
+controller in the loop), ``eigenvalues.json`` (each eigenvalue with natural
+frequency [Hz] and damping ratio) and ``operating_point.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ceps_ctrl import params as P
+from ceps_ctrl.errors import CepsError
+from ceps_ctrl.linearize import as_dict, modes
+from ceps_ctrl.params import param
+from ceps_ctrl.results import atomic_write, write_json
+from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, plant_linear, plant_params
+
+
+@dataclass(frozen=True)
+class LinearizeScenario:
+    f_drift: float = param("Hz", "closed-loop modes slower than this are angle drift, not judged", ge=0)
+    op: OperatingPointSpec
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:
+    cmd = sub.add_parser("linearize", help="linearise plant and assist loop at an operating point")
+    cmd.add_argument("--op", help="operating-point TOML (table [op]; default: shipped linearize.toml)")
+    cmd.add_argument("--out", required=True, help="output folder")
+    cmd.add_argument("--params", help="plant parameter file (default: shipped)")
+    cmd.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override op.KEY")
+    cmd.set_defaults(func=cmd_linearize)
+
+
+def _save(out: Path, name: str, sys) -> None:
+    d = as_dict(sys)
+    buf = out / f"{name}.npz"
+    tmp = buf.with_suffix(".tmp.npz")
+    np.savez(
+        tmp,
+        A=np.asarray(sys.A),
+        B=np.asarray(sys.B),
+        C=np.asarray(sys.C),
+        D=np.asarray(sys.D),
+        states=np.array(d["states"]),
+        inputs=np.array(d["inputs"]),
+        outputs=np.array(d["outputs"]),
+        dt=d["dt"],
+    )
+    tmp.replace(buf)
+    write_json(out / f"{name}.json", d)
+
+
+def _modes_json(sys) -> list[dict]:
+    return [{"re": md.lam.real, "im": md.lam.imag, "f_n_Hz": md.f_n, "zeta": md.zeta} for md in modes(sys)]
+
+
+def cmd_linearize(args: argparse.Namespace) -> int:
+    from controllers.standard_map import load_params as load_map
+    from plant.ceps import load_params
+    from studies.study import parse_value, set_dotted
+
+    src = Path(args.op) if args.op else Path(str(resources.files("studies") / "scenarios" / "linearize.toml"))
+    try:
+        tree = tomllib.loads(src.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise CepsError(f"{src}: cannot read operating point ({exc})") from None
+    for item in args.set:
+        if "=" not in item:
+            raise CepsError(f"--set {item!r}: expected KEY=VALUE")
+        k, v = item.split("=", 1)
+        set_dotted(tree, k.strip(), parse_value(v.strip()), "linearize")
+    sc = P.load(LinearizeScenario, tree, str(src))
+    plant = load_params(args.params)
+    ctrl = load_map()
+    spec = sc.op
+    op = operating_point(plant, spec, ctrl)
+    pp = plant_params(plant, spec)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CepsError(f"cannot write to {out}: {exc.strerror}") from None
+    G = plant_linear(pp, op, spec.driver_port)
+    _save(out, "plant", G)
+    eig = {"plant": _modes_json(G)}
+    info = {
+        "x": op.x,
+        "u": op.u,
+        "xc": op.xc,
+        "controller_outputs": op.c,
+        "friction_regime": op.regime,
+        "residual": op.residual,
+        "iterations": op.iterations,
+        "scenario": P.describe(sc),
+    }
+    if spec.controller == "standard_map":
+        al = assist_loop(pp, ctrl, op, spec.driver_port, n_settle=spec.n_settle, f_drift=sc.f_drift)
+        _save(out, "closed_loop", al.closed)
+        eig["closed_loop"] = _modes_json(al.closed)
+        lp = al.loop
+        info["assist_loop"] = {
+            "gm": lp.gm,
+            "gm_db": lp.gm_db,
+            "pm_deg": lp.pm,
+            "sm": lp.sm,
+            "f_pm_Hz": lp.w_pm / (2 * np.pi),
+            "stable": lp.stable,
+        }
+    write_json(out / "eigenvalues.json", eig)
+    write_json(out / "operating_point.json", info)
+    atomic_write(out / "README.txt", f"linearised at the operating point of {src}\n")
+    print(
+        f"wrote {out}/plant.npz, plant.json, eigenvalues.json, operating_point.json"
+        + (", closed_loop.npz/json" if spec.controller == "standard_map" else "")
+    )
+    return 0

@@ -1,0 +1,155 @@
+"""Shared pieces of the linear studies: operating points from a scenario, plant and loop linearisations.
+
+The closed loop is always the plant discretised at the ECU period with a
+zero-order hold (:func:`ceps_ctrl.linearize.zoh`) interconnected with the discrete
+assist law (:func:`ceps_ctrl.linearize.sampled_loop`), the same timing as the
+nonlinear simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import control as ct
+import numpy as np
+
+from ceps_ctrl import params as P
+from ceps_ctrl.linearize import (
+    LoopAnalysis,
+    drop_conserved,
+    linearize,
+    linearize_discrete,
+    loop_analysis,
+    sampled_loop,
+    zoh,
+)
+from ceps_ctrl.operating_point import OperatingPoint, settled_controller
+from ceps_ctrl.params import choice, int_param, param
+from controllers.standard_map import StandardMapParams, standard_map
+from plant import operating_points as OP
+from plant.ceps import ceps_model
+from plant.parameters import CepsParams
+
+TORQUE_CHANNEL = "T_tb_s"
+
+
+@dataclass(frozen=True)
+class OperatingPointSpec:
+    """An operating point as a scenario table.
+
+    ``regime = "rest"``: equilibrium, friction presliding; ``"sliding"``: the wheel
+    turns at ``rate`` and every contact slides (bias rate).
+    """
+
+    regime: str = choice("friction regime", ("rest", "sliding"))
+    driver_port: str = choice("driver port", ("torque", "angle"))
+    T_drv: float = param("N*m", "driver torque (torque port)")
+    theta_ref: float = param("rad", "rig angle (angle port, at rest)")
+    rate: float = param("rad/s", "steering-wheel rate (sliding)")
+    F_ld: float = param("N", "rack force (applied, or initial guess when solved for)")
+    v_veh: float = param("m/s", "vehicle speed", ge=0)
+    k_ld: float = param("N/m", "rack spring stiffness (rest only)", ge=0)
+    controller: str = choice("assist law in the loop for the operating point", ("none", "standard_map"))
+    n_settle: int = int_param("controller samples unrolled to settle", ge=1, le=100000)
+
+
+def plant_params(p: CepsParams, spec: OperatingPointSpec) -> CepsParams:
+    """The plant parameters with the scenario's rack spring."""
+    return P.replace(p, **{"rack_port.k_ld": spec.k_ld})
+
+
+def operating_point(
+    p: CepsParams, spec: OperatingPointSpec, ctrl: StandardMapParams | None = None, **over: float
+) -> OperatingPoint:
+    """Solve the operating point of ``spec`` (``over`` overrides T_drv, rate, v_veh, ...)."""
+    vals = {f: getattr(spec, f) for f in ("T_drv", "theta_ref", "rate", "F_ld", "v_veh")}
+    vals.update(over)
+    loop = None
+    if spec.controller == "standard_map":
+        if ctrl is None:
+            raise ValueError("the operating point needs the standard-map parameters")
+        cm = standard_map(ctrl)
+        loop = OP.controller_loop(cm, cm.pvec(ctrl), spec.n_settle)
+    pp = plant_params(p, spec)
+    if spec.regime == "rest":
+        return OP.at_rest(
+            pp,
+            spec.driver_port,
+            T_drv=vals["T_drv"],
+            theta_ref=vals["theta_ref"],
+            F_ld=vals["F_ld"],
+            v_veh=vals["v_veh"],
+            controller=loop,
+        )
+    return OP.sliding(
+        pp,
+        vals["rate"],
+        spec.driver_port,
+        T_drv=vals["T_drv"],
+        F_ld=vals["F_ld"],
+        v_veh=vals["v_veh"],
+        controller=loop,
+    )
+
+
+def plant_linear(p: CepsParams, op: OperatingPoint, driver_port: str) -> ct.StateSpace:
+    """Continuous linearisation of the full plant at ``op`` (names kept)."""
+    m = ceps_model(driver_port)
+    return linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(p), name="plant")
+
+
+@dataclass(frozen=True)
+class AssistLoop:
+    """The linear assist loop at one operating point."""
+
+    closed: ct.StateSpace  # closed loop, inputs: exogenous plant inputs
+    opened: ct.StateSpace  # loop opened at the torque sensor
+    loop: LoopAnalysis
+
+
+def assist_loop(
+    p: CepsParams,
+    ctrl: StandardMapParams,
+    op: OperatingPoint,
+    driver_port: str,
+    gain: float = 1.0,
+    n_settle: int = 200,
+    f_drift: float = 0.0,
+) -> AssistLoop:
+    """Linearise plant (ZOH at the ECU rate) and standard map at ``op`` and close the loop.
+
+    ``gain`` scales the controller's command (a loop-gain multiplier used by the
+    margins verdict); 1 is the shipped law.
+    """
+    from plant.sensors import SENSOR_SOURCES
+
+    m = ceps_model(driver_port)
+    cm = standard_map(ctrl)
+    Gc = plant_linear(p, op, driver_port)
+    Gd = zoh(Gc, cm.Ts)
+    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(p))).ravel())
+    sensors = {n: SENSOR_SOURCES[n][0] for n in cm.input_names}
+    m0 = np.array([float(y[sensors[n]]) for n in cm.input_names])
+    if op.xc:
+        xc0 = op.xc_vec(cm)
+    else:  # open-loop point: the controller settled on constant sensor values
+        loop = OP.controller_loop(cm, cm.pvec(ctrl), n_settle)
+        xc0 = np.array(settled_controller(loop, ca.DM(m0), ca.DM.zeros(len(m0)))[0]).ravel()
+    K = linearize_discrete(cm, xc0, m0, cm.pvec(ctrl), name="standard_map")
+    if gain != 1.0:
+        K = ct.ss(
+            K.A,
+            K.B,
+            gain * np.asarray(K.C),
+            gain * np.asarray(K.D),
+            K.dt,
+            states=list(K.state_labels),
+            inputs=list(K.input_labels),
+            outputs=list(K.output_labels),
+            name=K.name,
+        )
+    closed = sampled_loop(Gd, K, sensors, name="assist_closed")
+    Gm = zoh(drop_conserved(Gc), cm.Ts)  # without the conserved (uncontrollable) modes at 0
+    opened = sampled_loop(Gm, K, sensors, open_at=TORQUE_CHANNEL, name="assist_open")
+    return AssistLoop(closed, opened, loop_analysis(opened, TORQUE_CHANNEL, f_drift))

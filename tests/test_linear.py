@@ -1,0 +1,349 @@
+"""Linearisation, operating points and loop analysis (issue 4): checks against independent calculations."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import control as ct
+import numpy as np
+import pytest
+
+from ceps_ctrl import lugre
+from ceps_ctrl import params as P
+from ceps_ctrl.errors import CepsError, SignalError
+from ceps_ctrl.linearize import (
+    drop_conserved,
+    linearize,
+    linearize_discrete,
+    modes,
+    plant_matrices,
+    residualize,
+    sampled_loop,
+    select,
+    zoh,
+)
+from ceps_ctrl.operating_point import OperatingPointError, SteadySpec, find_steady
+from controllers.standard_map import load_params as load_map
+from controllers.standard_map import standard_map
+from plant import operating_points as OP
+from plant.ceps import ceps_model, load_params, state_scales
+from plant.sensors import SENSOR_SOURCES
+from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, plant_linear
+
+FRICTION = (
+    "worm.mesh.friction",
+    "rack_pinion.mesh.friction",
+    "yoke.friction",
+    "bearings.motor.friction",
+    "bearings.worm.friction",
+    "bearings.worm_wheel.friction",
+    "bearings.pinion.friction",
+)
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return load_params()
+
+
+@pytest.fixture(scope="module")
+def ctrl():
+    return load_map()
+
+
+@pytest.fixture(scope="module")
+def points(plant, ctrl):
+    cm = standard_map(ctrl)
+    loop = OP.controller_loop(cm, cm.pvec(ctrl), 200)
+    return {
+        "rest": OP.at_rest(plant, T_drv=1.5),
+        "rest_cl": OP.at_rest(plant, T_drv=2.5, controller=loop),
+        "sliding": OP.sliding(plant, 3.0, T_drv=2.0),
+        "sliding_cl": OP.sliding(plant, -3.0, T_drv=-2.0, controller=loop, theta_sw=0.4),
+    }
+
+
+def _fd_jacobian(fn, z0: np.ndarray, scale: np.ndarray, rel: float = 1e-6) -> np.ndarray:
+    """Central differences with one Richardson step (error O(h^4)), step ``rel * scale``."""
+
+    def central(i: int, h: float) -> np.ndarray:
+        zp, zm = z0.copy(), z0.copy()
+        zp[i] += h
+        zm[i] -= h
+        return (fn(zp) - fn(zm)) / (2 * h)
+
+    cols = []
+    for i in range(z0.size):
+        h = rel * scale[i]
+        cols.append((4 * central(i, h / 2) - central(i, h)) / 3)
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize("name", ["rest", "rest_cl", "sliding", "sliding_cl"])
+def test_jacobians_equal_finite_differences(plant, points, name):
+    m = ceps_model("torque")
+    op = points[name]
+    x0, u0, p = op.x_vec(m), op.u_vec(m), m.pvec(plant)
+    A, B, C, D = plant_matrices(m, x0, u0, p)
+    xs = m.vector("state", state_scales(plant))
+    us = np.ones(m.nu)
+    f = lambda x: np.array(m.f(x, u0, p)).ravel()  # noqa: E731
+    h = lambda x: np.array(m.h(x, u0, p)).ravel()  # noqa: E731
+    Afd, Cfd = _fd_jacobian(f, x0, xs), _fd_jacobian(h, x0, xs)
+    Bfd = _fd_jacobian(lambda u: np.array(m.f(x0, u, p)).ravel(), u0, us)
+    for exact, fd in ((A, Afd), (C, Cfd), (B, Bfd)):
+        err = np.abs(exact - fd)
+        assert np.all(
+            err <= 1e-5 * np.abs(exact) + 1e-6 * np.max(np.abs(exact), axis=1, keepdims=True) + 1e-4
+        )
+
+
+def test_controller_jacobian_equals_finite_differences(ctrl):
+    cm = standard_map(ctrl)
+    pc = cm.pvec(ctrl)
+    xc0 = cm.vector("state", {"T_prev": 2.1, "T_lead": 2.0, "theta_m_prev": 0.3, "omega_f": 4.0})
+    m0 = cm.vector("input", {"T_tb_s": 2.2, "theta_m_s": 0.31, "v_veh_s": 5.0})
+    K = linearize_discrete(cm, xc0, m0, pc)
+    F = lambda xc, m: np.concatenate([np.array(v).ravel() for v in cm.F(xc, m, pc)])  # noqa: E731
+    J = _fd_jacobian(lambda z: F(z[:4], z[4:]), np.concatenate([xc0, m0]), np.ones(7))
+    exact = np.block([[K.A, K.B], [K.C, K.D]])
+    assert np.allclose(exact, J, rtol=1e-5, atol=1e-6)
+    assert K.dt == pytest.approx(1.0 / ctrl.sample_rate)
+
+
+def test_names_and_signal_errors(plant, points):
+    G = plant_linear(plant, points["sliding"], "torque")
+    sub = G["T_tb", "T_drv"]
+    assert sub.ninputs == 1 and sub.noutputs == 1
+    # same numbers as selecting by index
+    i, j = list(G.output_labels).index("T_tb"), list(G.input_labels).index("T_drv")
+    w = 2 * np.pi * 3.0
+    assert complex(sub(1j * w)) == pytest.approx(complex(G(1j * w)[i, j]))
+    with pytest.raises(SignalError) as e:
+        select(G, "T_bogus", "T_drv")
+    assert "T_tb" in str(e.value) and "T_bogus" in str(e.value)
+    with pytest.raises(SignalError):
+        select(G, "T_tb", "F_bogus")
+
+
+def test_rest_regime_is_presliding_spring(plant, points):
+    """At rest each bristle state integrates its slip (dp'/dp = 0) and F = sigma0 N p: a spring."""
+    m = ceps_model("torque")
+    op = points["rest"]
+    G = plant_linear(plant, op, "torque")
+    st, out = list(G.state_labels), list(G.output_labels)
+    A, C = np.asarray(G.A), np.asarray(G.C)
+    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(plant))).ravel())
+    f = plant.yoke.friction
+    iy, ip, iv = st.index("p_yk"), out.index("F_f_gr"), st.index("v_r")
+    assert A[iy, iy] == 0.0  # integrator of slip
+    assert A[iy, iv] == pytest.approx(1.0)
+    assert C[ip, iy] == pytest.approx(f.sigma0 * float(y["N_yk"]), rel=1e-9)
+    assert C[ip, iv] == pytest.approx((f.sigma1 + f.sigma2) * float(y["N_yk"]), rel=1e-9)
+    assert all(r == "rest" for r in op.regime.values())
+    # the conserved combinations (bristle minus slip) are the eigenvalues at 0
+    n_zero = sum(abs(md.lam) < 1e-6 for md in modes(G))
+    assert G.nstates - drop_conserved(G).nstates == n_zero >= len(OP.BRISTLES) - 1
+
+
+def test_sliding_regime_is_stribeck_slope(plant, points):
+    """Sliding: the bristle pole is -sigma0 |v| / g(v); eliminating it leaves N d(mu_ss)/dv."""
+    m = ceps_model("torque")
+    op = points["sliding"]
+    assert all(r == "sliding" for r in op.regime.values())
+    G = plant_linear(plant, op, "torque")
+    st, out = list(G.state_labels), list(G.output_labels)
+    f, v = plant.yoke.friction, op.x["v_r"]
+    iy = st.index("p_yk")
+    assert np.asarray(G.A)[iy, iy] == pytest.approx(-f.sigma0 * abs(v) / float(lugre.g(v, f)), rel=1e-4)
+    Gq = residualize(G, ["p_yk"])
+    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(plant))).ravel())
+    eps = plant.numerics.v_eps
+
+    def mu_ss(vv: float) -> float:  # steady state with the model's smooth |v|: g v / abs_s(v) + sigma2 v
+        return float(lugre.g(vv, f)) * vv / (math.sqrt(vv * vv + eps * eps) - eps) + f.sigma2 * vv
+
+    dv = 1e-6
+    slope = (mu_ss(v + dv) - mu_ss(v - dv)) / (2 * dv)
+    # the exact-|v| curve differs from the smooth one by ~g eps / v^2 in slope, no more
+    exact = (lugre.steady_state(v + dv, f) - lugre.steady_state(v - dv, f)) / (2 * dv)
+    assert abs(slope - exact) < 1.5 * float(lugre.g(v, f)) * eps / v**2
+    iv = list(Gq.state_labels).index("v_r")
+    got = np.asarray(Gq.C)[out.index("F_f_gr"), iv]
+    # F = mu_ss(v) N(v): the normal load also moves with v_r through the mesh damping
+    mu = float(y["F_f_gr"]) / float(y["N_yk"])
+    want = float(y["N_yk"]) * float(slope) + mu * np.asarray(Gq.C)[out.index("N_yk"), iv]
+    assert got == pytest.approx(want, rel=1e-3)
+    # the operating point is steady: accelerations, currents and bristles still
+    for n in m.state_names:
+        if n not in OP.POSITIONS:
+            assert abs(op.xdot[n]) < 1e-6 * max(1.0, abs(state_scales(plant)[n]) * 1e6)
+
+
+def test_operating_point_with_controller_balances_assist(plant, ctrl, points):
+    """Closed-loop rest point: rack force = (driver + assist torque) through the ideal ratio (no slip)."""
+    op = points["rest_cl"]
+    rp = plant.rack_pinion
+    T_assist = op.c["T_assist"]
+    T_map = float(np.interp(2.5, ctrl.boost.T_tb, ctrl.boost.T_assist[0]))
+    assert T_assist == pytest.approx(T_map, rel=1e-9)  # 2.5 N m is a breakpoint
+    k_t_ratio = plant.motor.k_t * plant.worm.n_w / (ctrl.k_t * ctrl.n_w)
+    F = (2.5 + T_assist * k_t_ratio) / (rp.r_p * math.cos(rp.helix_p))
+    assert op.u["F_ld"] == pytest.approx(F, rel=2e-3)
+
+
+def test_operating_point_errors(plant):
+    with pytest.raises(OperatingPointError, match="k_ld"):
+        OP.sliding(P.replace(plant, **{"rack_port.k_ld": 1e5}), 1.0)
+    m = ceps_model("torque")
+    spec = SteadySpec(
+        fixed_states={"theta_sw": 0.0},
+        free_inputs=["F_ld"],
+        zero_rates=[n for n in m.state_names if n not in OP.POSITIONS],
+        steady_outputs=OP.STEADY_FORCES,
+        targets={"omega_sw": 3.0},
+    )
+    with pytest.raises(OperatingPointError) as e:
+        find_steady(
+            m, {}, {"T_drv": 2.0}, m.pvec(plant), spec, state_scales(plant), {"F_ld": 800.0}, max_iter=1
+        )
+    msg = str(e.value)
+    assert isinstance(e.value, CepsError)
+    assert "iteration" in msg and "largest scaled residual" in msg and "F_ld =" in msg
+    with pytest.raises(OperatingPointError, match="equations for"):
+        find_steady(m, {}, {}, m.pvec(plant), SteadySpec(zero_rates=["omega_sw"]), {}, {})
+
+
+def test_rigid_limit_hands_off_mode(plant):
+    """Friction off: the lowest oscillation is the steering wheel on the torsion bar against the
+    reflected column, motor and rack inertia, ``w^2 = k_tb (1/J_sw + 1/J_rest)``."""
+    off = {}
+    for pre in FRICTION:
+        off.update({f"{pre}.sigma0": 1e-9, f"{pre}.sigma1": 0.0, f"{pre}.sigma2": 0.0})
+    pf = P.replace(plant, **off)
+    G = plant_linear(pf, OP.at_rest(pf), "torque")
+    osc = [md for md in modes(G) if md.lam.imag > 1e-3]
+    w, rp, ish = pf.worm, pf.rack_pinion, pf.intermediate_shaft
+    J_rest = (
+        w.J_ww
+        + (pf.motor.J_m + w.J_wg) * w.n_w**2
+        + ish.J_u1
+        + ish.J_u2
+        + rp.J_p
+        + rp.m_r * (rp.r_p * math.cos(rp.helix_p)) ** 2
+    )
+    f_hand = math.sqrt(pf.torsion_bar.k_tb * (1 / pf.steering_wheel.J_sw + 1 / J_rest)) / (2 * math.pi)
+    assert osc[0].f_n == pytest.approx(f_hand, rel=0.01)
+    zeta_hand = pf.torsion_bar.c_tb * (1 / pf.steering_wheel.J_sw + 1 / J_rest) / (2 * 2 * math.pi * f_hand)
+    assert osc[0].zeta == pytest.approx(zeta_hand, rel=0.25)
+    # the rigid body itself: one more eigenvalue at 0 than with friction
+    assert sum(abs(md.lam) < 1e-6 for md in modes(G)) >= 1
+
+
+def test_zoh_matches_integration(plant, points):
+    """The ZOH plant equals the exact step response over one sample (independent: CasADi cvodes)."""
+    m = ceps_model("torque")
+    op = points["sliding"]
+    G = plant_linear(plant, op, "torque")
+    Ts = 1e-3
+    Gd = zoh(G, Ts)
+    A, B = np.asarray(G.A), np.asarray(G.B)
+    x = ca.SX.sym("x", m.nx)
+    du = np.zeros(m.nu)
+    du[m.index("input", "T_drv")] = 1.0
+    F = ca.integrator(
+        "F",
+        "cvodes",
+        {"x": x, "ode": ca.mtimes(ca.DM(A), x) + ca.DM(B @ du)},
+        0.0,
+        Ts,
+        {"abstol": 1e-14, "reltol": 1e-12},
+    )
+    xT = np.array(F(x0=np.zeros(m.nx))["xf"]).ravel()
+    assert np.allclose(np.asarray(Gd.B) @ du, xT, rtol=1e-6, atol=1e-12 * np.max(np.abs(xT)))
+
+
+def test_python_control_functions_on_results(plant, ctrl, points):
+    op = points["sliding_cl"]
+    al = assist_loop(plant, ctrl, op, "torque", f_drift=0.2)
+    G = plant_linear(plant, points["sliding"], "torque")
+    cp = ct.bode_plot(G["omega_sw", "T_drv"], omega=np.logspace(0, 2, 20), plot=False)
+    assert cp is not None
+    resp = ct.step_response(al.closed["T_tb", "T_drv"], T=np.arange(0, 0.2, 1e-3))
+    assert np.all(np.isfinite(resp.outputs))
+    gm, pm, sm, *_ = ct.stability_margins(al.loop.L)
+    assert gm == pytest.approx(al.loop.gm, rel=1e-6) and sm == pytest.approx(al.loop.sm, rel=1e-3)
+    # interconnect built by python-control from the same pieces equals sampled_loop
+    cm = standard_map(ctrl)
+    Gd = zoh(G, cm.Ts)
+    m = ceps_model("torque")
+    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(plant))).ravel())
+    m0 = np.array([float(y[SENSOR_SOURCES[n][0]]) for n in cm.input_names])
+    K = linearize_discrete(cm, op.xc_vec(cm), m0, cm.pvec(ctrl))
+    Gd = zoh(linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(plant), name="plant"), cm.Ts)
+    conns = [[f"plant.{SENSOR_SOURCES[n][0]}", f"standard_map_lin.{n}"][::-1] for n in cm.input_names]
+    conns.append(["plant_zoh.i_tgt", "standard_map_lin.i_tgt"])
+    conns = [[c[0].replace("plant.", "plant_zoh."), c[1]] if c[0].startswith("plant.") else c for c in conns]
+    conns = [[c[0], c[1].replace("plant.", "plant_zoh.")] for c in conns]
+    sys_ic = ct.interconnect(
+        [Gd, K], connections=conns, inplist=["plant_zoh.T_drv"], outlist=["plant_zoh.T_tb"], dt=cm.Ts
+    )
+    mine = sampled_loop(Gd, K, {n: SENSOR_SOURCES[n][0] for n in cm.input_names})["T_tb", "T_drv"]
+    z = np.exp(1j * 2 * np.pi * np.array([1.0, 10.0, 50.0]) * cm.Ts)
+    assert np.allclose([complex(sys_ic(zz)) for zz in z], [complex(mine(zz)) for zz in z], rtol=1e-6)
+
+
+def test_sampled_loop_requires_same_timebase(plant, ctrl, points):
+    G = plant_linear(plant, points["sliding"], "torque")
+    cm = standard_map(ctrl)
+    K = linearize_discrete(cm, np.zeros(4), np.zeros(3), cm.pvec(ctrl))
+    with pytest.raises(ValueError, match="same sample period"):
+        sampled_loop(G, K, {n: SENSOR_SOURCES[n][0] for n in cm.input_names})
+
+
+def test_default_map_margins_in_both_regimes(plant, ctrl):
+    """The truth about the shipped map, at one point per regime (the study scans the boost curve)."""
+    out = {}
+    for regime in ("rest", "sliding"):
+        spec = OperatingPointSpec(
+            regime=regime,
+            driver_port="torque",
+            T_drv=2.0,
+            theta_ref=0.0,
+            rate=3.0,
+            F_ld=0.0,
+            v_veh=0.0,
+            k_ld=0.0,
+            controller="standard_map",
+            n_settle=200,
+        )
+        op = operating_point(plant, spec, ctrl)
+        out[regime] = assist_loop(plant, ctrl, op, "torque", f_drift=0.2).loop
+    assert out["rest"].stable and out["sliding"].stable
+    # presliding holds the mechanism: the loop gain at rest is far smaller than when sliding
+    assert out["rest"].sm > out["sliding"].sm
+    assert out["sliding"].gm_db > 6.0
+
+
+def test_reduced_models_mapping_and_sliding_bode(plant, points):
+    """Reduced inertias follow the documented mapping; in sliding the 2/3-inertia x_r Bode is within
+    5 % of the full model over 0.2-5 Hz (the friction lumped into the yoke element only)."""
+    from plant import reduced as R
+
+    q = R.reflected(plant)
+    w = plant.worm
+    assert q["J_c"] == pytest.approx(w.J_ww + (plant.motor.J_m + w.J_wg) * w.n_w**2)
+    op = points["sliding"]
+    G = plant_linear(plant, op, "torque")
+    fr = R.yoke_friction(plant, "sliding", op.x["v_r"])
+    f = np.linspace(0.2, 5.0, 13)
+    for red in (R.two_inertia(plant, fr), R.three_inertia(plant, fr)):
+        assert R.bode_error(G, red, "x_r", "T_drv", f) < 0.05
+    # free 2-inertia resonance equals the hand formula
+    two = R.two_inertia(plant, R.LumpedFriction(0.0, 0.0))
+    f_n = max(md.f_n for md in modes(two))
+    k = plant.torsion_bar.k_tb
+    assert f_n == pytest.approx(
+        math.sqrt(k * (1 / q["J_sw"] + 1 / (q["J_c"] + q["J_r"]))) / (2 * math.pi), rel=1e-3
+    )
