@@ -8,35 +8,50 @@ Per controller sample ``k`` (period ``Ts``, zero-order hold on every input)::
     u_k    = [exogenous inputs at t_k, c_k]          plant inputs held over [t_k, t_k+1)
     x_k+1  = Phi(x_k, u_k, p)                      adaptive Rosenbrock steps over [t_k, t_k+1)
 
-``Q(s) = q round(s/q)`` (identity for ``q = 0``). ``Phi`` and the whole sample are
-CasADi Functions; a chunk of samples is one ``mapaccum`` call, generated to C
-and compiled, so the run needs one Python call per chunk, not per step. Plant
-and controller parameters are inputs of the compiled code.
+``Q(s) = q round(s/q)`` (identity for ``q = 0``). The discrete part (sensors and
+controller) and one Rosenbrock step of the plant (with its embedded error
+estimate) are CasADi Functions; both are generated to C and compiled together
+with a small C driver (``cl_driver.c``) that loops over samples and takes
+error-controlled steps inside each: step rejection, step-size adaptation, the
+step size carried over from sample to sample. A chunk of samples is one call
+into the compiled library, so the run needs one Python call per chunk, not per
+step. Plant and controller parameters are inputs of the compiled code.
 
-``Phi`` takes error-controlled steps (embedded estimate, rejection, step-size
-adaptation; :func:`ceps_ctrl.integrators.adaptive_attempt`) with at most
-``max_steps`` attempts per sample; the step size carries over from sample to
-sample. A sample that does not reach its end is reported as a failure with its
-time. The tolerance is ``rtol`` relative and ``rtol * scale_i`` absolute, with
-the state scales supplied by the plant.
+The tolerance is ``rtol`` relative and ``rtol * scale_i`` absolute, with the
+state scales supplied by the plant. A sample that needs more than ``max_steps``
+attempts, or a step below ``h_min``, stops the run with its time.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from ceps_ctrl.codegen import compiled
+from ceps_ctrl.codegen import compiled_with_driver
 from ceps_ctrl.errors import SignalError, SimulationError
-from ceps_ctrl.integrators import adaptive_attempt, rosenbrock_step, tableau
+from ceps_ctrl.integrators import rosenbrock_step, tableau
 from ceps_ctrl.model import DiscreteModel, Model
 from ceps_ctrl.results import TimeSeries
+
+_DRIVER = Path(__file__).with_name("cl_driver.c")
+
+
+class _Dims(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_int) for n in ("nx", "nxc", "nch", "nexo", "nu", "ny", "ncy")]
+
+
+def _ptr(a: np.ndarray) -> ctypes._Pointer:
+    if not (a.flags["C_CONTIGUOUS"] and a.dtype == np.float64):
+        raise TypeError("driver arrays must be contiguous float64")
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
 @dataclass(frozen=True)
@@ -63,15 +78,17 @@ class SimOptions:
     Attributes:
         method: Rosenbrock tableau (``rodas3`` or ``ros2``).
         rtol: relative tolerance; absolute tolerances are ``rtol * scale``.
-        max_steps: attempted steps per controller sample at most (structural).
-        chunk: samples per compiled call (structural; progress is reported per chunk).
+        max_steps: attempted steps per controller sample at most.
+        h_min: smallest step [s] before the run is declared failed.
+        chunk: samples per compiled call (progress is reported per chunk).
         progress: print a progress bar on stderr.
     """
 
     method: str = "rodas3"
     rtol: float = 1e-4
-    max_steps: int = 200
-    chunk: int = 250
+    max_steps: int = 100000
+    h_min: float = 1e-12
+    chunk: int = 500
     progress: bool = False
 
 
@@ -100,13 +117,7 @@ class ClosedLoop:
     def _build(self) -> None:
         pl, ct, opt = self.plant, self.controller, self.options
         nch = len(self.channels)
-        Ts = ct.Ts
-        step = rosenbrock_step(pl.f, opt.method)
-        attempts = adaptive_attempt(step, tableau(opt.method).order).mapaccum("attempts", opt.max_steps, 3)
         x = ca.MX.sym("x", pl.nx)
-        h0 = ca.MX.sym("h")
-        atol = ca.MX.sym("atol", pl.nx)
-        rtol = ca.MX.sym("rtol")
         xc = ca.MX.sym("xc", len(ct.states))
         mh = ca.MX.sym("m_held", nch)
         exo = ca.MX.sym("exo", len(self.exogenous))
@@ -138,25 +149,8 @@ class ClosedLoop:
             ["x", "xc", "m_held", "exo", "w", "mask", "p", "pc"],
             ["u", "xc_next", "meas", "y", "cy"],
         )
-        K = opt.max_steps
-        rep = lambda v: ca.repmat(v, 1, K)  # noqa: E731 - inputs held over all attempts
-        xs, ts, hs = attempts(x, 0.0, h0, rep(u), rep(p), Ts, rep(atol), rtol)
-        x_next, t_end, h_next = xs[:, -1], ts[-1], hs[-1]
-        t_prev = ca.horzcat(0.0, ts[:-1])
-        n_acc = ca.sum2(ts > t_prev)
-        n_try = ca.sum2(t_prev < Ts * (1.0 - 1e-12))
-        sample = ca.Function(
-            "cl_sample",
-            [x, xc, mh, h0, exo, w, mask, p, pc, atol, rtol],
-            [x_next, xc_next, meas, h_next, y_full, cy, t_end, ca.vertcat(n_acc, n_try)],
-            ["x", "xc", "m_held", "h", "exo", "w", "mask", "p", "pc", "atol", "rtol"],
-            ["x_next", "xc_next", "meas", "h_next", "y", "cy", "t_end", "n_steps"],
-        )
-        self.sample = sample
-        name = f"cl_{pl.name}_{ct.name}_{opt.method}_{opt.max_steps}x{opt.chunk}"
-        chunk = sample.mapaccum(name, opt.chunk, [0, 1, 2, 3], [0, 1, 2, 3])
-        self._chunk_sym = chunk
-        self._chunk: ca.Function | None = None
+        self.step = rosenbrock_step(pl.f, opt.method)
+        self._lib: ctypes.CDLL | None = None
 
     def _assemble_u(self, exo: ca.MX, cmd: ca.MX) -> ca.MX:
         parts = []
@@ -167,16 +161,42 @@ class ClosedLoop:
                 parts.append(exo[self.exogenous.index(n)])
         return ca.vertcat(*parts)
 
-    def compile(self) -> ca.Function:
-        """Compile (or load from the cache) the chunk function now; returns it."""
-        return self.chunk_function
-
-    @property
-    def chunk_function(self) -> ca.Function:
-        """The compiled chunk function (compiled on first use, then cached on disk)."""
-        if self._chunk is None:
-            self._chunk = compiled(self._chunk_sym)
-        return self._chunk
+    def compile(self) -> ctypes.CDLL:
+        """Generate C for the discrete part and the Rosenbrock step, compile them with the
+        driver (``cl_driver.c``) and load the library (cached on disk by structure)."""
+        if self._lib is None:
+            name = f"cl_{self.plant.name}_{self.controller.name}_{self.options.method}"
+            so = compiled_with_driver({"CL_DISC": self.discrete_part, "CL_STEP": self.step}, _DRIVER, name)
+            lib = ctypes.CDLL(str(so))
+            dbl = ctypes.POINTER(ctypes.c_double)
+            lib.cl_run.restype = ctypes.c_int
+            lib.cl_run.argtypes = [
+                ctypes.POINTER(_Dims),
+                ctypes.c_int,
+                ctypes.c_double,
+                ctypes.c_double,
+                dbl,
+                ctypes.c_double,
+                ctypes.c_longlong,
+                ctypes.c_double,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                dbl,
+                ctypes.POINTER(ctypes.c_longlong),
+                ctypes.POINTER(ctypes.c_int),
+            ]
+            self._lib = lib
+        return self._lib
 
     # -------------------------------------------------------------------- run
     def _prepare(self, duration: float, exogenous: Callable, label: str) -> tuple:
@@ -248,37 +268,73 @@ class ClosedLoop:
         Ts = ct.Ts
         n, n_chunks, t, exo, w, mask = self._prepare(duration, exogenous, label)
         n_tot = t.size
-        x = np.zeros(pl.nx) if x0 is None else np.asarray(x0, float)
-        xc = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
+        x = np.array(np.zeros(pl.nx) if x0 is None else x0, dtype=float)
+        xc = np.array(np.zeros(len(ct.states)) if xc0 is None else xc0, dtype=float)
         mh = np.zeros(len(self.channels))
+        h = np.array([Ts])
         atol = opt.rtol * (np.ones(pl.nx) if x_scale is None else np.asarray(x_scale, float))
-        h = Ts
-        fn = self.chunk_function
-        X, Y, M, C = self._buffers(n_tot, x)
-        NS = np.zeros((2, n_tot))
+        lib = self.compile()
+        dims = _Dims(
+            pl.nx, len(ct.states), len(self.channels), len(self.exogenous), pl.nu, pl.ny, len(ct.outputs)
+        )
+        # sample-major (C order: one row per sample) so that each sample is contiguous
+        exo_s, w_s, mask_s = (np.ascontiguousarray(a.T) for a in (exo, w, mask))
+        Xs = np.zeros((n_tot + 1, pl.nx))
+        Xs[0] = x
+        Ys = np.zeros((n_tot, pl.ny))
+        Ms = np.zeros((n_tot, len(self.channels)))
+        Cs = np.zeros((n_tot, len(ct.outputs)))
+        NS = np.zeros((n_tot, 2), dtype=np.int64)
+        fail = ctypes.c_int(-1)
+        p = np.ascontiguousarray(p, dtype=float)
+        pc = np.ascontiguousarray(pc, dtype=float)
+        order = tableau(opt.method).order
         t0 = time.perf_counter()
         for k in range(n_chunks):
-            sl = slice(k * opt.chunk, (k + 1) * opt.chunk)
-            out = fn(x, xc, mh, h, exo[:, sl], w[:, sl], mask[:, sl], p, pc, atol, opt.rtol)
-            xs, xcs, ms, hs, ys, cys, t_end, nst = (np.array(o) for o in out)
-            NS[:, sl] = nst
-            short = t_end.ravel() < Ts * (1 - 1e-9)
-            if np.any(short) or not np.all(np.isfinite(xs)):
-                bad = int(np.argmax(short | ~np.all(np.isfinite(xs), axis=0)))
+            k0 = k * opt.chunk
+            m = min(opt.chunk, n - k0)
+            if m <= 0:
+                break
+            status = lib.cl_run(
+                ctypes.byref(dims),
+                m,
+                Ts,
+                opt.rtol,
+                _ptr(atol),
+                float(order),
+                opt.max_steps,
+                opt.h_min,
+                _ptr(p),
+                _ptr(pc),
+                _ptr(x),
+                _ptr(xc),
+                _ptr(mh),
+                _ptr(h),
+                _ptr(exo_s[k0:]),
+                _ptr(w_s[k0:]),
+                _ptr(mask_s[k0:]),
+                _ptr(Xs[k0:]),
+                _ptr(Ys[k0:]),
+                _ptr(Ms[k0:]),
+                _ptr(Cs[k0:]),
+                NS[k0:].ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+                ctypes.byref(fail),
+            )
+            if status == 2:
+                raise SimulationError(f"{label}: out of memory in the compiled driver")
+            if status == 1 or not np.all(np.isfinite(x)):
                 raise SimulationError(
                     f"{label}: the integrator did not complete the sample at "
-                    f"t = {(sl.start + bad) * Ts:.4f} s "
-                    f"within {opt.max_steps} steps (method {opt.method}, rtol {opt.rtol:g}); "
+                    f"t = {(k0 + fail.value) * Ts:.4f} s within {opt.max_steps} steps "
+                    f"(method {opt.method}, rtol {opt.rtol:g}, step {h[0]:.3g} s); "
                     "raise max_steps or loosen rtol"
                 )
-            h = float(hs[0, -1])
-            X[:, sl.start + 1 : sl.stop + 1] = xs
-            Y[:, sl], M[:, sl], C[:, sl] = ys, ms, cys
-            x, xc, mh = xs[:, -1], xcs[:, -1], ms[:, -1]
             if opt.progress:
-                _progress(label, (k + 1) / n_chunks, time.perf_counter() - t0)
+                _progress(label, min(1.0, (k0 + m) / n), time.perf_counter() - t0)
         if opt.progress:
             print(file=sys.stderr)
+        X, Y, M, C = Xs.T, Ys.T, Ms.T, Cs.T
+        NS = NS.T
         ts = self._package(t, n, X, Y, M, C)
         ts.meta["integrator"] = {
             "method": opt.method,

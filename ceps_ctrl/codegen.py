@@ -31,44 +31,81 @@ def cache_dir() -> Path:
     return path
 
 
-def function_key(fn: ca.Function) -> str:
-    """Hash of a Function's structure and the compiler settings."""
+def _key(functions: list[ca.Function], extra: str = "") -> str:
+    """Hash of the Functions' structure, extra source text and the compiler settings."""
     h = hashlib.sha256()
-    h.update(fn.serialize().encode())
+    for fn in functions:
+        h.update(fn.name().encode())
+        h.update(fn.serialize().encode())
+    h.update(extra.encode())
     h.update(" ".join(COMPILER_FLAGS).encode())
     h.update(ca.__version__.encode())
     return h.hexdigest()[:20]
 
 
+def _build(
+    so: Path, functions: list[ca.Function], extra_sources: list[Path], defines: list[str], verbose: bool
+) -> Path:
+    """Generate C for ``functions``, compile it with ``extra_sources`` into ``so`` (atomically)."""
+    if so.exists():
+        return so
+    compiler = shutil.which("gcc") or shutil.which("cc")
+    if compiler is None:
+        raise CepsError("no C compiler (gcc or cc) on PATH: needed to compile the simulation")
+    stem = so.stem
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{stem}_gen.c", {"with_header": False})
+        for fn in functions:
+            gen.add(fn)
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)
+            gen.generate()
+        finally:
+            os.chdir(cwd)
+        if verbose:
+            print(f"compiling {stem} (once; cached in {cache_dir()}) ...", file=sys.stderr, flush=True)
+        out = Path(tmp) / so.name
+        sources = [str(Path(tmp) / f"{stem}_gen.c"), *map(str, extra_sources)]
+        proc = subprocess.run(
+            [compiler, *COMPILER_FLAGS, *defines, *sources, "-o", str(out), "-lm"],
+            capture_output=True,
+            text=True,
+        )
+        if proc.returncode != 0:
+            raise CepsError(f"compiling {stem} failed:\n{proc.stderr[-2000:]}")
+        # atomic publish: concurrent builders race harmlessly
+        tmp_target = so.with_suffix(f".{os.getpid()}.tmp")
+        shutil.copyfile(out, tmp_target)
+        os.replace(tmp_target, so)
+    return so
+
+
 def compiled(fn: ca.Function, verbose: bool = True) -> ca.Function:
-    """Return ``fn`` compiled to a shared object (from the cache when present)."""
-    name = fn.name()
-    key = function_key(fn)
-    so = cache_dir() / f"{name}_{key}.so"
-    if not so.exists():
-        compiler = shutil.which("gcc") or shutil.which("cc")
-        if compiler is None:
-            raise CepsError("no C compiler (gcc or cc) on PATH: needed to compile the simulation")
-        with tempfile.TemporaryDirectory() as tmp:
-            c_file = f"{name}.c"
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)
-                fn.generate(c_file, {"with_header": False})
-            finally:
-                os.chdir(cwd)
-            if verbose:
-                print(f"compiling {name} (once; cached in {cache_dir()}) ...", file=sys.stderr, flush=True)
-            out = Path(tmp) / so.name
-            proc = subprocess.run(
-                [compiler, *COMPILER_FLAGS, str(Path(tmp) / c_file), "-o", str(out), "-lm"],
-                capture_output=True,
-                text=True,
-            )
-            if proc.returncode != 0:
-                raise CepsError(f"compiling {name} failed:\n{proc.stderr[-2000:]}")
-            # atomic publish: concurrent builders race harmlessly
-            tmp_target = so.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(out, tmp_target)
-            os.replace(tmp_target, so)
-    return ca.external(name, str(so))
+    """``fn`` compiled to a shared object (from the cache when present), as a CasADi Function."""
+    so = _build(cache_dir() / f"{fn.name()}_{_key([fn])}.so", [fn], [], [], verbose)
+    return ca.external(fn.name(), str(so))
+
+
+def compiled_with_driver(
+    functions: dict[str, ca.Function], driver: Path, name: str, verbose: bool = True
+) -> Path:
+    """Compile CasADi Functions together with a hand-written C driver into one shared object.
+
+    Args:
+        functions: macro name -> Function; the driver refers to each as ``MACRO`` and
+            to its work-size query as ``MACRO_WORK``.
+        driver: path of the driver's C source.
+        name: stem of the shared object.
+    Returns:
+        The path of the (cached) shared object; load it with ``ctypes.CDLL``.
+    """
+    macros = sorted(functions)
+    fns = [functions[m] for m in macros]
+    src = Path(driver).read_text()
+    so = cache_dir() / f"{name}_{_key(fns, src + '|'.join(macros))}.so"
+    defines = []
+    for macro in macros:
+        fname = functions[macro].name()
+        defines += [f"-D{macro}={fname}", f"-D{macro}_WORK={fname}_work"]
+    return _build(so, fns, [Path(driver)], defines, verbose)

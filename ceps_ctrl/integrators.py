@@ -71,13 +71,9 @@ def _ros2() -> Tableau:
 
 
 def _rodas3() -> Tableau:
-    alpha = np.array(
-        [[0, 0, 0, 0], [0, 0, 0, 0], [1, 0, 0, 0], [0.75, -0.25, 0.5, 0]], dtype=float
-    )
+    alpha = np.array([[0, 0, 0, 0], [0, 0, 0, 0], [1, 0, 0, 0], [0.75, -0.25, 0.5, 0]], dtype=float)
     g = 0.5
-    gam = np.array(
-        [[g, 0, 0, 0], [1.0, g, 0, 0], [-0.25, -0.25, g, 0], [1.0 / 12, 1.0 / 12, -2.0 / 3, g]]
-    )
+    gam = np.array([[g, 0, 0, 0], [1.0, g, 0, 0], [-0.25, -0.25, g, 0], [1.0 / 12, 1.0 / 12, -2.0 / 3, g]])
     b = np.array([5.0 / 6, -1.0 / 6, -1.0 / 6, 0.5])
     # embedded order-2 solution: the third stage's (stiffly accurate) value
     b_hat = np.array([0.75, -0.25, 0.5, 0.0])
@@ -133,48 +129,4 @@ def rosenbrock_step(f: ca.Function, method: str = "rodas3") -> ca.Function:
             err = err + tb.e[i] * ks[i]
     return ca.Function(
         f"{f.name()}_{method}", [x, u, p, h], [x_next, err], ["x", "u", "p", "h"], ["x_next", "err"]
-    )
-
-
-def adaptive_attempt(step: ca.Function, order: int) -> ca.Function:
-    """One attempt of an adaptive step towards ``t = T`` (branch-free, for ``mapaccum``).
-
-    ``(x, t, h, u, p, T, atol, rtol) -> (x, t, h)``: when ``t < T`` a step of
-    ``hh = min(h, T - t)`` is tried; it is accepted when the error norm
-    ``E = rms(err_i / (atol_i + rtol max(|x_i|, |x_new_i|)))`` is at most 1, and the
-    next size is ``hh * clamp(0.9 E^(-1/order), 0.2, 4)`` (a non-finite ``E``
-    rejects with factor 0.2). When ``t >= T`` nothing is done; the branch is a
-    CasADi conditional, so in generated code the idle attempts cost nothing.
-    """
-    nx = step.size1_in(0)
-    x = ca.SX.sym("x", nx)
-    t, h, T, rtol = ca.SX.sym("t"), ca.SX.sym("h"), ca.SX.sym("T"), ca.SX.sym("rtol")
-    u = ca.SX.sym("u", step.size1_in(1))
-    p = ca.SX.sym("p", step.size1_in(2))
-    atol = ca.SX.sym("atol", nx)
-    hh = ca.fmin(h, T - t)
-    xn, err = step(x, u, p, hh)
-    scale = atol + rtol * ca.fmax(ca.fabs(x), ca.fabs(xn))
-    E = ca.sqrt(ca.sumsqr(err / scale) / nx)
-    finite = E <= 1e300  # False for NaN and inf
-    ok = ca.logic_and(finite, E <= 1.0)
-    fac = ca.if_else(finite, ca.fmin(4.0, ca.fmax(0.2, 0.9 * (E + 1e-300) ** (-1.0 / order))), 0.2)
-    ins = [x, t, h, u, p, T, atol, rtol]
-    names = ["x", "t", "h", "u", "p", "T", "atol", "rtol"]
-    go = ca.Function(
-        "attempt_go",
-        ins,
-        [ca.if_else(ok, xn, x), ca.if_else(ok, t + hh, t), hh * fac],
-        names,
-        ["x_next", "t_next", "h_next"],
-    )
-    idle = ca.Function("attempt_idle", ins, [x, t, h], names, ["x_next", "t_next", "h_next"])
-    cond = ca.Function.if_else("attempt_branch", go, idle)
-    xm, tm, hm = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("h")
-    um, pm = ca.MX.sym("u", step.size1_in(1)), ca.MX.sym("p", step.size1_in(2))
-    Tm, am, rm = ca.MX.sym("T"), ca.MX.sym("atol", nx), ca.MX.sym("rtol")
-    out = cond(tm < Tm * (1.0 - 1e-12), xm, tm, hm, um, pm, Tm, am, rm)
-    return ca.Function(
-        f"{step.name()}_attempt", [xm, tm, hm, um, pm, Tm, am, rm], out, names,
-        ["x_next", "t_next", "h_next"],
     )

@@ -17,7 +17,7 @@ from studies import profiles as prof
 class Integration:
     method: str = choice("Rosenbrock method", ("rodas3", "ros2"))
     rtol: float = param("1", "relative tolerance", gt=0, lt=1)
-    max_steps: int = int_param("attempted steps per ECU sample at most", ge=1, le=10000)
+    max_steps: int = int_param("attempted steps per ECU sample at most", ge=1, le=10_000_000)
 
     def options(self, progress: bool = False) -> SimOptions:
         return SimOptions(method=self.method, rtol=self.rtol, max_steps=self.max_steps, progress=progress)

@@ -69,7 +69,7 @@ def test_parameters_are_inputs_of_the_compiled_code(setup):
     """One compiled function serves two parameter sets; a stiffer torsion bar twists less."""
     sc, plant, ctrl = setup
     cl = closed_loop_for(plant, ctrl, "torque", SimOptions())
-    fn = cl.chunk_function
+    lib = cl.compile()
     m = cl.plant
     scale = m.vector("state", state_scales(plant))
 
@@ -81,7 +81,7 @@ def test_parameters_are_inputs_of_the_compiled_code(setup):
     stiff = P.replace(plant, **{"torsion_bar.k_tb": 2 * plant.torsion_bar.k_tb})
     a = cl.run(0.8, prof, m.pvec(plant), cl.controller.pvec(ctrl), x_scale=scale)
     b = cl.run(0.8, prof, m.pvec(stiff), cl.controller.pvec(ctrl), x_scale=scale)
-    assert cl.chunk_function is fn
+    assert cl.compile() is lib  # the same compiled library served both sets
     tail = a.t > 0.6
     T_a, T_b = np.mean(a["T_tb"][tail]), np.mean(b["T_tb"][tail])
     twist_a = T_a / plant.torsion_bar.k_tb
