@@ -67,7 +67,7 @@ def scipy_baseline(
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 s instead of 10 s")
-    ap.add_argument("--rtol", default="1e-4,1e-6,1e-7", help="ceps-ctrl tolerances, comma separated")
+    ap.add_argument("--rtol", default="1e-4,1e-6,3e-7,1e-7", help="ceps-ctrl tolerances, comma separated")
     ap.add_argument("--max-steps", type=int, default=2000, help="ceps-ctrl step attempts per sample at most")
     args = ap.parse_args()
     sc = S.load(SCENARIO)

@@ -17,7 +17,7 @@ when ``N(t)`` varies they differ, and this one keeps the state dimensionless in
 load. Force/torque form: the same equations with ``mu_c, mu_ba`` replaced by
 forces (N or N m) and ``N = 1``.
 
-``|v|`` is the smooth ``sqrt(v^2 + v_eps^2) - v_eps`` with ``v_eps`` from the
+``|v|`` is the smooth ``v^2 / sqrt(v^2 + v_eps^2)`` (:func:`ceps_ctrl.smooth.abs_s`) with ``v_eps`` from the
 parameter set. Steady state: ``mu_ss(v) = g(v) sign(v) + sigma2 v``.
 """
 

@@ -12,12 +12,14 @@ from ceps_ctrl import ops
 
 
 def abs_s(x: Any, eps: Any) -> Any:
-    """Smooth absolute value ``sqrt(x^2 + eps^2) - eps`` (exact 0 at x = 0).
+    """Smooth absolute value ``x^2 / sqrt(x^2 + eps^2)`` (exact 0 at x = 0, C-infinity).
 
-    The error against |x| is below ``eps`` everywhere and below ``eps^2/(2|x|)``
-    for |x| >> eps.
+    The error against |x| is below ``0.3 eps`` everywhere and ``eps^2 / (2|x|)``
+    for |x| >> eps: second order in ``eps``, so a LuGre steady state in sliding
+    (``g |v| / abs_s(v)``) is off by ``g eps^2 / (2 v^2)`` only, and its slope by
+    ``g eps^2 / |v|^3``.
     """
-    return ops.sqrt(x * x + eps * eps) - eps
+    return x * x / ops.sqrt(x * x + eps * eps)
 
 
 def sign_s(x: Any, eps: Any) -> Any:

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ceps_ctrl import params as P
+from ceps_ctrl.lugre import LuGre, warn_if_not_passive
 from ceps_ctrl.model import Model, Signal, Vars
 from plant.components.bearing import contact_friction
 from plant.components.cardan import intermediate_shaft, shaft_potential
@@ -322,6 +323,26 @@ def default_params_path() -> Path:
     return Path(str(resources.files("plant") / "params" / "default.toml"))
 
 
+def friction_contacts(p: CepsParams) -> dict[str, LuGre]:
+    """Every LuGre contact of the plant by its parameter path."""
+    b = p.bearings
+    return {
+        "worm.mesh.friction": p.worm.mesh.friction,
+        "rack_pinion.mesh.friction": p.rack_pinion.mesh.friction,
+        "yoke.friction": p.yoke.friction,
+        "bearings.motor.friction": b.motor.friction,
+        "bearings.worm.friction": b.worm.friction,
+        "bearings.worm_wheel.friction": b.worm_wheel.friction,
+        "bearings.pinion.friction": b.pinion.friction,
+    }
+
+
 def load_params(path: str | Path | None = None) -> CepsParams:
-    """Load a C-EPS parameter set (the shipped default when ``path`` is None)."""
-    return P.load_toml(CepsParams, path or default_params_path())
+    """Load a C-EPS parameter set (the shipped default when ``path`` is None).
+
+    Warns (UserWarning) for every friction contact that may not be passive.
+    """
+    p = P.load_toml(CepsParams, path or default_params_path())
+    for name, f in friction_contacts(p).items():
+        warn_if_not_passive(f, name)
+    return p

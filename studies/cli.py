@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from ceps_ctrl import params as P
@@ -17,32 +18,23 @@ from ceps_ctrl.errors import CepsError, ParameterError
 
 
 def _plant_params(path: str | None):
+    """Load a plant set; its warnings (e.g. passivity) become ``warning:`` lines on stderr."""
     from plant.ceps import default_params_path, load_params
 
-    return load_params(path), str(path or default_params_path())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        p = load_params(path)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return p, str(path or default_params_path())
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    from ceps_ctrl import lugre
     from plant.ceps import default_params_path
 
     path = args.file or str(default_params_path())
     p, _ = _plant_params(path)
     if args.action == "check":
-        names = {
-            "worm.mesh": p.worm.mesh.friction,
-            "rack_pinion.mesh": p.rack_pinion.mesh.friction,
-            "yoke": p.yoke.friction,
-            "bearings.motor": p.bearings.motor.friction,
-            "bearings.worm": p.bearings.worm.friction,
-            "bearings.worm_wheel": p.bearings.worm_wheel.friction,
-            "bearings.pinion": p.bearings.pinion.friction,
-        }
-        weak = [n for n, f in names.items() if not lugre.is_passive(f)]
-        for n in weak:
-            print(
-                f"warning: {n}.friction may not be passive (see ceps_ctrl.lugre.is_passive)", file=sys.stderr
-            )
         print(f"{path}: ok ({len(P.leaves(p))} values)")
         return 0
     tree = P.describe(p)
@@ -63,6 +55,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from studies import scenario as S
     from studies.plots import time_plot
     from studies.runner import simulate
+    from studies.study import versions
 
     sc = S.load(args.scenario)
     p, p_src = _plant_params(args.params)
@@ -79,6 +72,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "scenario_file": str(args.scenario),
             "parameter_set": {"source": p_src, "values": P.describe(p)},
             "wall_time_s": wall,
+            "versions": versions(),
         }
     )
     csv, js = ts.write(out, "timeseries")

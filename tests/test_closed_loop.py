@@ -26,12 +26,12 @@ def setup():
 def test_compiled_agrees_with_cvodes_reference_over_10_s(setup):
     """10 s closed loop (3 N m sine at 1 Hz, map at 1 kHz, rack spring): compiled vs CVODES rtol 1e-9.
 
-    Held tolerance: max |theta_sw - theta_ref| < 1e-3 rad at rtol 1e-6 (peak angle ~1.1 rad).
-    The loop is sensitive at the stick-slip events of each reversal, which is what
-    limits the agreement (see the benchmark for the tolerance/accuracy trade-off).
+    Held tolerance: max |theta_sw - theta_ref| < 1e-4 rad at rtol 1e-7 (peak angle ~1.1 rad;
+    measured 1.8e-5). The loop is sensitive at the stick-slip events of each reversal,
+    which is what sets the tolerance needed (see the benchmark for the trade-off).
     """
     sc, plant, ctrl = setup
-    cl = closed_loop_for(plant, ctrl, "torque", SimOptions(rtol=1e-6, max_steps=400))
+    cl = closed_loop_for(plant, ctrl, "torque", SimOptions(rtol=1e-7))
     m = cl.plant
     p, pc = m.pvec(plant), cl.controller.pvec(ctrl)
     scale = m.vector("state", state_scales(plant))
@@ -39,7 +39,7 @@ def test_compiled_agrees_with_cvodes_reference_over_10_s(setup):
     ref = cl.run_reference(10.0, S.profiles(sc), p, pc, x_scale=scale, rtol=1e-9)
     err = np.max(np.abs(ours["theta_sw"] - ref["theta_sw"]))
     assert np.max(np.abs(ref["theta_sw"])) > 0.5  # the scenario really steers
-    assert err < 1e-3
+    assert err < 1e-4
     # the motor current, the stiffest signal, agrees too (relative to its range)
     di = np.max(np.abs(ours["i_m"] - ref["i_m"])) / np.ptp(ref["i_m"])
     assert di < 0.05

@@ -24,6 +24,7 @@ from ceps_ctrl.linearize import (
     zoh,
 )
 from ceps_ctrl.operating_point import OperatingPointError, SteadySpec, find_steady
+from ceps_ctrl.smooth import abs_s
 from controllers.standard_map import load_params as load_map
 from controllers.standard_map import standard_map
 from plant import operating_points as OP
@@ -162,13 +163,13 @@ def test_sliding_regime_is_stribeck_slope(plant, points):
     eps = plant.numerics.v_eps
 
     def mu_ss(vv: float) -> float:  # steady state with the model's smooth |v|: g v / abs_s(v) + sigma2 v
-        return float(lugre.g(vv, f)) * vv / (math.sqrt(vv * vv + eps * eps) - eps) + f.sigma2 * vv
+        return float(lugre.g(vv, f)) * vv / abs_s(vv, eps) + f.sigma2 * vv
 
     dv = 1e-6
     slope = (mu_ss(v + dv) - mu_ss(v - dv)) / (2 * dv)
-    # the exact-|v| curve differs from the smooth one by ~g eps / v^2 in slope, no more
+    # the exact-|v| curve differs from the smooth one by ~g eps^2 / |v|^3 in slope, no more
     exact = (lugre.steady_state(v + dv, f) - lugre.steady_state(v - dv, f)) / (2 * dv)
-    assert abs(slope - exact) < 1.5 * float(lugre.g(v, f)) * eps / v**2
+    assert abs(slope - exact) < 1.5 * float(lugre.g(v, f)) * eps**2 / abs(v) ** 3 + 1e-9
     iv = list(Gq.state_labels).index("v_r")
     got = np.asarray(Gq.C)[out.index("F_f_gr"), iv]
     # F = mu_ss(v) N(v): the normal load also moves with v_r through the mesh damping

@@ -309,3 +309,19 @@ def _values_only(tree: dict[str, Any]) -> dict[str, Any]:
     for k, v in tree.items():
         out[k] = v["value"] if isinstance(v, dict) and "value" in v and "unit" in v else _values_only(v)
     return out
+
+
+def test_params_check_warns_for_a_non_passive_contact(tmp_path, capsys):
+    """A worm-mesh damping that decays too slowly (v_d = 10 m/s) breaks sigma1(v)|v| <= 4 g(v)."""
+    from plant.ceps import default_params_path
+    from studies.cli import main
+
+    text = default_params_path().read_text()
+    bad = text.replace('sigma1 = "5 s/m"\nv_d = "10 mm/s"', 'sigma1 = "5 s/m"\nv_d = "10 m/s"')
+    assert bad != text
+    path = tmp_path / "slow_decay.toml"
+    path.write_text(bad)
+    assert main(["params", "check", str(path)]) == 0
+    err = capsys.readouterr().err
+    warn = [ln for ln in err.splitlines() if ln.startswith("warning:")]
+    assert len(warn) == 1 and "worm.mesh.friction" in warn[0]

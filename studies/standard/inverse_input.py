@@ -12,6 +12,16 @@ Quasi-static estimate: the rack back-drives the pinion (rack-pinion efficiency
 assist, ``T_tb (1 + K_a)``, with ``K_a`` the local boost-map gradient and
 ``r_eff = r_p cos(helix_p) / cos(helix_r)`` the rack travel per pinion radian (the
 constant-approach lever of the crossed-helical mesh). So ``|G(0)| ~ eta_BA r_eff / (1 + K_a)``.
+
+When the estimate applies: it is the loading branch of a friction loop. With the wheel
+held the rack moves only while ``F_ld`` changes; on the loading branch the wheel drives
+the worm (``T_tb + B(T_tb) / eta_w,back = T_p``), on the unloading branch the motor drives
+(``T_tb + eta_w,fwd B(T_tb) = T_p``), and between them the column sticks. The gap between
+the branches grows with the assist torque (load-dependent worm-mesh friction), so the
+first harmonic is ``~ s_avg F_1 - band / 2``, below the estimate unless the band is small
+against the swing. ``friction_scale`` multiplies ``mu_c`` and ``mu_ba`` of every contact
+(1 = the parameter set) to reach that limit; ``K_a`` is only local if the swing stays on
+one slope of the boost curve (set by ``force_offset`` and ``force_amplitude``).
 """
 
 from __future__ import annotations
@@ -42,7 +52,33 @@ class InverseInputScenario:
     periods: int = int_param("analysed periods", ge=1)
     rack_stiffness: float = param("N/m", "rack spring load", ge=0)
     rack_damping: float = param("N*s/m", "rack damping load", ge=0)
+    friction_scale: float = param("1", "factor on mu_c and mu_ba of every friction contact", gt=0)
+    gradient_step: float = param("N*m", "half width of the central difference giving K_a", gt=0)
     integration: Integration
+
+
+FRICTION_CONTACTS = ("worm.mesh", "rack_pinion.mesh", "yoke", "bearings.motor", "bearings.worm",
+                     "bearings.worm_wheel", "bearings.pinion")
+
+
+def scale_friction(plant: Any, k: float) -> Any:
+    """The plant with ``mu_c`` and ``mu_ba`` of every contact multiplied by ``k`` [1]."""
+    if k == 1.0:
+        return plant
+    ch = {}
+    for path in FRICTION_CONTACTS:
+        obj = plant
+        for part in path.split("."):
+            obj = getattr(obj, part)
+        ch[f"{path}.friction.mu_c"] = obj.friction.mu_c * k
+        ch[f"{path}.friction.mu_ba"] = obj.friction.mu_ba * k
+    return P.replace(plant, **ch)
+
+
+def study_plant(plant: Any, sc: InverseInputScenario) -> Any:
+    """The plant as the scenario runs it: rack port load and friction scale applied."""
+    p = P.replace(plant, **{"rack_port.k_ld": sc.rack_stiffness, "rack_port.c_ld": sc.rack_damping})
+    return scale_friction(p, sc.friction_scale)
 
 
 @dataclass(frozen=True)
@@ -61,7 +97,7 @@ def first_harmonic(t: np.ndarray, y: np.ndarray, w: float) -> complex:
 
 def run_case(case: InvCase) -> dict[str, float]:
     sc = case.sc
-    plant = P.replace(case.plant, **{"rack_port.k_ld": sc.rack_stiffness, "rack_port.c_ld": sc.rack_damping})
+    plant = study_plant(case.plant, sc)
     w, v = 2 * np.pi * case.freq, sc.vehicle_speed
     F0, F1 = sc.force_offset, sc.force_amplitude
     ts = simulate(
@@ -78,10 +114,12 @@ def run_case(case: InvCase) -> dict[str, float]:
     return {"mag": abs(G), "phase": float(np.degrees(np.angle(G))), "T_tb_mean": T_tb_mean}
 
 
-def static_estimate(plant, sc: InverseInputScenario, T_tb_mean: float, dT: float) -> dict[str, float]:
-    """``eta_BA r_eff / (1 + K_a)`` [N m / N]; ``eta_BA`` at ``mu = mu_c`` (sliding),
-    ``K_a`` by a central difference of the boost curve of width ``2 dT`` [N m]."""
-    rp = plant.rack_pinion
+def static_estimate(plant, sc: InverseInputScenario, T_tb_mean: float) -> dict[str, float]:
+    """``eta_BA r_eff / (1 + K_a)`` [N m / N] for the scenario's plant (friction scaled);
+    ``eta_BA`` at ``mu = mu_c`` (sliding), ``K_a`` by a central difference of the boost
+    curve of half width ``gradient_step`` [N m] at ``|T_tb_mean|``."""
+    rp = study_plant(plant, sc).rack_pinion
+    dT = sc.gradient_step
     geo = crossed_helical_geometry(rp.helix_p, rp.helix_r)
     eta_ba = efficiency_closed_form(geo, rp.mesh.beta, rp.mesh.friction.mu_c)[1]
     r_eff = rp.r_p * np.cos(rp.helix_p) / np.cos(rp.helix_r)
@@ -109,11 +147,12 @@ def run(ctx: StudyContext) -> StudyResult:
     a2.set_xlabel("frequency [Hz]")
     for a in (a1, a2):
         a.grid(True, alpha=0.3)
-    est = static_estimate(ctx.plant, sc, res[0]["T_tb_mean"], 0.05 * sc.force_amplitude * 1e-3)
+    est = static_estimate(ctx.plant, sc, res[0]["T_tb_mean"])
     metrics = {
         "magnitude_lowest_f": Metric(float(mag[0]), "N*m/N", f"|T_sw/F_ld| at {f[0]:g} Hz"),
         "phase_lowest_f": Metric(float(ph[0]), "deg", f"phase at {f[0]:g} Hz"),
         "magnitude_static_estimate": Metric(est["G0"], "N*m/N", "eta_back r_eff / (1 + K_a)"),
+        "magnitude_ratio": Metric(float(mag[0]) / est["G0"], "1", "lowest-f magnitude / static estimate"),
         "K_a": Metric(est["K_a"], "1", "local boost-map gradient at the mean torsion-bar torque"),
         "magnitude_peak": Metric(float(mag.max()), "N*m/N", "largest magnitude in the band"),
         "frequency_peak": Metric(float(f[np.argmax(mag)]), "Hz", "frequency of the largest magnitude"),

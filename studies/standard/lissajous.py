@@ -47,6 +47,7 @@ class LissCase:
     plant: Any
     freq: float
     sc: LissajousScenario
+    ctrl: Any = None  # standard-map parameters; None: the shipped set
 
 
 def _crossings(t: np.ndarray, s: np.ndarray) -> tuple[list[float], list[float]]:
@@ -88,7 +89,7 @@ def run_case(case: LissCase) -> dict[str, Any]:
     plant = P.replace(case.plant, **{"rack_port.k_ld": sc.rack_stiffness, "rack_port.c_ld": sc.rack_damping})
     A, w, v = sc.torque_amplitude, 2 * np.pi * case.freq, sc.vehicle_speed
     ts = simulate(
-        plant, load_map(), sc.settle + sc.periods / case.freq,
+        plant, case.ctrl or load_map(), sc.settle + sc.periods / case.freq,
         lambda t: {"T_drv": A * np.sin(w * t), "F_ld": 0 * t, "v_veh": v + 0 * t},
         "torque", sc.integration.options(), label=f"lissajous {case.freq:g} Hz",
     )
@@ -98,8 +99,10 @@ def run_case(case: LissCase) -> dict[str, Any]:
     return {"metrics": m, "T": T[sel], "theta": th[sel], "phase": (t[sel] - t[sel][0]) * case.freq}
 
 
-def run_all(plant, sc: LissajousScenario, jobs: int = 1, show: bool = True) -> list[dict[str, Any]]:
-    cases = [LissCase(plant, float(f), sc) for f in sc.frequencies]
+def run_all(
+    plant, sc: LissajousScenario, jobs: int = 1, show: bool = True, ctrl: Any = None
+) -> list[dict[str, Any]]:
+    cases = [LissCase(plant, float(f), sc, ctrl) for f in sc.frequencies]
     return run_cases(run_case, cases, jobs, "lissajous", show)
 
 
