@@ -20,7 +20,8 @@ import casadi as ca
 
 from ceps_ctrl.errors import CepsError
 
-COMPILER_FLAGS = ("-O2", "-fPIC", "-shared", "-march=native")
+# no -march=native: the cache may be shared by machines with different CPUs
+COMPILER_FLAGS = ("-O2", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
