@@ -20,8 +20,10 @@ import casadi as ca
 
 from ceps_ctrl.errors import CepsError
 
-# no -march=native: the cache may be shared by machines with different CPUs
-COMPILER_FLAGS = ("-O2", "-fPIC", "-shared")
+# No -march=native: the cache may be shared by machines with different CPUs.
+# -Bsymbolic binds calls inside a library to its own definitions, so two loaded
+# libraries that both export e.g. ``cl_discrete`` cannot cross-call.
+COMPILER_FLAGS = ("-O2", "-fPIC", "-shared", "-Wl,-Bsymbolic")
 
 
 def cache_dir() -> Path:
