@@ -1,7 +1,9 @@
 """Reduced design models (2 and 3 inertias) derived from the full parameter set.
 
 Mapping (everything reflected to the column / steering-wheel angle, rigid Cardan
-pair with ratio 1, rack gain ``r_eff = r_p cos(helix_p)`` [m/rad], worm ratio ``n_w``):
+pair with ratio 1, rack gain ``r_eff = r_p cos(helix_p) / cos(helix_r)`` [m/rad] -- the rack
+travel per pinion radian of the crossed-helical mesh, ``r_p s_a / s_b`` of
+:mod:`plant.components.mesh` -- and worm ratio ``n_w = r_ww / (r_wg tan(gamma))``):
 
     J_sw                                   steering wheel [kg m^2]
     J_c  = J_ww + (J_m + J_wg) n_w^2       worm wheel + column + motor and worm reflected
@@ -21,6 +23,15 @@ Friction is lumped into one linearised LuGre element at the rack side,
 reflected (presliding); sliding ``k_f = 0``, ``c_f = N d mu_ss/dv`` reflected. Inputs
 ``T_drv`` [N m], ``T_m`` [N m at the motor shaft], ``F_ld`` [N]; outputs ``theta_sw``
 [rad], ``x_r`` [m], ``T_tb`` [N m]. Meshes are rigid and lossless here.
+
+What the mapping leaves out (measured by the ``reduced-models`` study against the full
+linearisation): the current loop (``T_m = k_t i_tgt`` exactly; the full plant lags by
+``1/(1 + s/omega_c)``, 19 % complex error at 30 Hz), the load-dependent mesh friction
+``mu dN`` (an efficiency on the transmitted torque in sliding; with the preloaded worm
+mesh in two-flank contact it vanishes for small torques) and the presliding springs of
+every contact but the yoke (at rest they hold the mechanism: the reduced models are
+for the sliding regime). The wheel held by the rig (inverse input) is
+:func:`held_wheel`.
 """
 
 from __future__ import annotations
@@ -42,10 +53,16 @@ class LumpedFriction:
     c_f: float  # [N m s/rad]
 
 
+def rack_gain(p: CepsParams) -> float:
+    """Rack travel per pinion radian ``r_p cos(helix_p) / cos(helix_r)`` [m/rad]."""
+    rp = p.rack_pinion
+    return rp.r_p * math.cos(rp.helix_p) / math.cos(rp.helix_r)
+
+
 def reflected(p: CepsParams) -> dict[str, float]:
     """The reflected inertias, series stiffness/damping and rack gain (module docstring)."""
     w, rp, ish = p.worm, p.rack_pinion, p.intermediate_shaft
-    r_eff = rp.r_p * math.cos(rp.helix_p)
+    r_eff = rack_gain(p)
     ks = [p.column_shaft.k, ish.k, p.pinion_shaft.k]
     cs = [p.column_shaft.c, ish.c, p.pinion_shaft.c]
     return {
@@ -63,7 +80,7 @@ def yoke_friction(p: CepsParams, regime: str, v_r: float = 0.0, N: float | None 
     """The rack-guide LuGre element linearised in ``regime`` ("rest" or "sliding" at ``v_r`` [m/s])."""
     f = p.yoke.friction
     N = p.yoke.preload if N is None else N
-    r2 = (p.rack_pinion.r_p * math.cos(p.rack_pinion.helix_p)) ** 2
+    r2 = rack_gain(p) ** 2
     if regime == "rest":
         return LumpedFriction(f.sigma0 * N * r2, (f.sigma1 + f.sigma2) * N * r2)
     gp = (f.mu_ba - f.mu_c) * math.exp(-((v_r / f.v_sb) ** 2)) * (-2 * v_r / f.v_sb**2)
@@ -130,3 +147,29 @@ def bode_error(full: ct.StateSpace, reduced: ct.StateSpace, out: str, inp: str, 
     Hf = np.array([complex(full[out, inp](x)) for x in s])
     Hr = np.array([complex(reduced[out, inp](x)) for x in s])
     return float(np.max(np.abs(Hr / Hf - 1.0)))
+
+
+def held_wheel(red: ct.StateSpace, k_rig: float, c_rig: float) -> ct.StateSpace:
+    """The reduced model with the wheel held by the rig (inverse input).
+
+    ``T_drv = T_sw = -k_rig theta_sw - c_rig omega_sw`` [N m] (rig at ``theta_ref = 0``;
+    ``k_rig`` [N m/rad], ``c_rig`` [N m s/rad]); inputs ``T_m``, ``F_ld``; outputs as
+    ``red`` plus ``T_sw``.
+    """
+    A, B, C, D = (np.asarray(M, float) for M in (red.A, red.B, red.C, red.D))
+    st = list(red.state_labels)
+    kr = np.zeros(len(st))
+    kr[st.index("theta_sw")], kr[st.index("omega_sw")] = -k_rig, -c_rig
+    b0 = B[:, 0]
+    Acl = A + np.outer(b0, kr)
+    Ccl = np.vstack([C + np.outer(D[:, 0], kr), kr])
+    return ct.ss(
+        Acl,
+        B[:, 1:],
+        Ccl,
+        np.vstack([D[:, 1:], np.zeros((1, B.shape[1] - 1))]),
+        states=st,
+        inputs=list(red.input_labels)[1:],
+        outputs=list(red.output_labels) + ["T_sw"],
+        name=f"{red.name}_held",
+    )

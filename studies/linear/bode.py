@@ -1,13 +1,18 @@
-"""Bode studies of the linearised plant: direct input (driver torque), inverse input (rack force, wheel held).
+"""``bode-direct``: Bode of the linearised plant's direct input (driver torque, torque port).
 
-* ``bode-direct``: torque port, ``T_sw -> theta_sw`` and ``T_sw -> x_r`` (the driver
-  torque input ``T_drv`` is ``T_sw``), standard map in the loop (ZOH closed loop at
-  the ECU rate) and open (assist off), in the scenario's friction regime.
-* ``bode-inverse``: angle port (wheel held by the rig), ``F_ld -> T_sw`` at rest
-  (presliding), closed loop with the standard map.
+``T_sw -> theta_sw`` and ``T_sw -> x_r`` (the driver torque input ``T_drv`` is ``T_sw``),
+standard map in the loop (ZOH closed loop at the ECU rate) and open (assist off,
+current loop holding ``i_m = 0``), in the scenario's friction regime.
 
-Frequencies are in Hz; magnitudes in the signals' SI units per input unit.
-The reduced models of :mod:`plant.reduced` are not compared here.
+In sliding without a rack spring the mechanism is free below the torsion-bar mode:
+open loop the response is the mass line of the whole drive reflected to the column,
+
+    |x_r / T_sw| = r_eff / (J_tot w^2)  [m / (N m)],   J_tot = J_sw + J_c + J_r  (plant.reduced)
+
+reported as ``x_r_T_drv_open_mass_line`` beside the computed value. Frequencies in Hz;
+magnitudes in the signals' SI units per input unit. The inverse input is
+:mod:`studies.linear.bode_inverse`; reduced models are compared in
+:mod:`studies.linear.reduced_models`.
 """
 
 from __future__ import annotations
@@ -16,10 +21,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ceps_ctrl.linearize import select
 from ceps_ctrl.params import array_param
 from controllers.standard_map import load_params as load_map
-from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, plant_linear, plant_params
+from plant.reduced import reflected
+from studies.linear.common import (
+    OperatingPointSpec,
+    assist_loop,
+    operating_point,
+    plant_linear,
+    plant_params,
+    response,
+)
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
 
 
@@ -27,12 +39,6 @@ from studies.study import Metric, Study, StudyContext, StudyResult, Table
 class BodeScenario:
     f: tuple = array_param("Hz", "analysis frequencies", gt=0)
     op: OperatingPointSpec
-
-
-def _response(sys, out: str, inp: str, f: np.ndarray) -> np.ndarray:
-    s = select(sys, out, inp)
-    arg = np.exp(2j * np.pi * f * s.dt) if s.isdtime() else 2j * np.pi * f
-    return np.array([complex(s(a)) for a in arg])
 
 
 def _bode(ctx: StudyContext, pairs: list[tuple[str, str]], title: str) -> StudyResult:
@@ -50,7 +56,7 @@ def _bode(ctx: StudyContext, pairs: list[tuple[str, str]], title: str) -> StudyR
     cols, units = {"f": f}, {"f": "Hz"}
     for out, inp in pairs:
         for label, sys in (("closed", closed), ("open", G)):
-            H = _response(sys, out, inp, f)
+            H = response(sys, out, inp, f)
             key = f"{out}_{inp}_{label}"
             cols[f"{key}_mag"], cols[f"{key}_phase"] = np.abs(H), np.degrees(np.unwrap(np.angle(H)))
             units[f"{key}_mag"], units[f"{key}_phase"] = "SI", "deg"
@@ -66,6 +72,13 @@ def _bode(ctx: StudyContext, pairs: list[tuple[str, str]], title: str) -> StudyR
     ax[0].set_title(title)
     res.figures["bode"] = fig
     res.tables["bode"] = Table(cols, units)
+    q = reflected(pp)
+    J_tot = q["J_sw"] + q["J_c"] + q["J_r"]
+    res.metrics["J_tot"] = Metric(J_tot, "kg*m^2", "drive inertia reflected to the column (plant.reduced)")
+    if sc.op.regime == "sliding" and sc.op.k_ld == 0 and ("x_r", "T_drv") in pairs:
+        hand = q["r_eff"] / (J_tot * (2 * np.pi * f[0]) ** 2)
+        doc = f"r_eff / (J_tot w^2) at {f[0]:g} Hz"
+        res.metrics["x_r_T_drv_open_mass_line"] = Metric(hand, "m/(N*m)", doc)
     res.notes.append(f"friction regime at the operating point: {op.regime}")
     res.notes.append("closed: ZOH plant at the ECU rate with the discrete standard map; open: assist off")
     return res
@@ -75,26 +88,11 @@ def run_direct(ctx: StudyContext) -> StudyResult:
     return _bode(ctx, [("theta_sw", "T_drv"), ("x_r", "T_drv")], "direct input: T_sw -> theta_sw, x_r")
 
 
-def run_inverse(ctx: StudyContext) -> StudyResult:
-    if ctx.scenario.op.driver_port != "angle":
-        from ceps_ctrl.errors import CepsError
-
-        raise CepsError("bode-inverse: op.driver_port must be 'angle' (wheel held)")
-    return _bode(ctx, [("T_sw", "F_ld")], "inverse input: F_ld -> T_sw, wheel held")
-
-
 STUDY_DIRECT = Study(
     "bode-direct",
     "Bode of the direct input (T_sw -> theta_sw, x_r)",
     BodeScenario,
     "bode-direct.toml",
     run_direct,
-)
-STUDY_INVERSE = Study(
-    "bode-inverse",
-    "Bode of the inverse input (F_ld -> T_sw, wheel held)",
-    BodeScenario,
-    "bode-inverse.toml",
-    run_inverse,
 )
 STUDY = STUDY_DIRECT

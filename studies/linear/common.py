@@ -22,6 +22,7 @@ from ceps_ctrl.linearize import (
     linearize_discrete,
     loop_analysis,
     sampled_loop,
+    select,
     zoh,
 )
 from ceps_ctrl.operating_point import OperatingPoint, settled_controller
@@ -153,3 +154,11 @@ def assist_loop(
     Gm = zoh(drop_conserved(Gc), cm.Ts)  # without the conserved (uncontrollable) modes at 0
     opened = sampled_loop(Gm, K, sensors, open_at=TORQUE_CHANNEL, name="assist_open")
     return AssistLoop(closed, opened, loop_analysis(opened, TORQUE_CHANNEL, f_drift))
+
+
+def response(sys: ct.StateSpace, out: str, inp: str, f: np.ndarray) -> np.ndarray:
+    """Complex frequency response ``out / inp`` of ``sys`` at ``f`` [Hz] (``z = exp(j w Ts)`` if discrete)."""
+    s = select(sys, out, inp)
+    f = np.asarray(f, float)
+    arg = np.exp(2j * np.pi * f * s.dt) if s.isdtime() else 2j * np.pi * f
+    return np.array([complex(s(a)) for a in arg])

@@ -2,7 +2,14 @@
 
 Outputs ``T_tb``, ``theta_sw`` and ``x_r`` for a unit step of ``T_drv`` [per N m],
 computed with :func:`control.step_response` on the discrete closed loop at the
-ECU rate; metrics: final value, 10-90 % rise time [s], overshoot [%].
+ECU rate; metrics: final value, 10-90 % rise time [s], overshoot [%], and the static
+gain ``H(z -> 1)`` (evaluated at ``f_static`` [Hz], far below every mode, so the
+conserved bristle modes at ``z = 1`` cancel) that the final value tends to.
+
+Hand value: at any steady state the wheel does not accelerate, ``J_sw theta_sw'' =
+T_drv - T_tb = 0``, so the static ``T_tb / T_drv`` is 1. At rest the wheel on the
+torsion bar is a lightly damped mode (decay time ``2 J_sw / c_tb``, 1.6 s with the
+defaults): ``duration`` must span several of those for the final value to be static.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ import numpy as np
 from ceps_ctrl.linearize import select
 from ceps_ctrl.params import param
 from controllers.standard_map import load_params as load_map
-from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, plant_params
+from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, plant_params, response
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
 
 OUTPUTS = ("T_tb", "theta_sw", "x_r")
@@ -24,6 +31,7 @@ OUTPUTS = ("T_tb", "theta_sw", "x_r")
 @dataclass(frozen=True)
 class StepScenario:
     duration: float = param("s", "response length", gt=0)
+    f_static: float = param("Hz", "frequency standing in for 0 in the static gain", gt=0)
     op: OperatingPointSpec
 
 
@@ -48,6 +56,8 @@ def run(ctx: StudyContext) -> StudyResult:
         ax[k].set_ylabel(out)
         info = ct.step_info(y, t)
         res.metrics[f"{out}_final"] = Metric(float(y[-1]), "SI/(N*m)", "value at the end")
+        H0 = response(closed, out, "T_drv", np.array([sc.f_static]))[0]
+        res.metrics[f"{out}_static"] = Metric(float(H0.real), "SI/(N*m)", "static gain H(z -> 1)")
         res.metrics[f"{out}_rise_time"] = Metric(float(info["RiseTime"]), "s", "10-90 % rise")
         res.metrics[f"{out}_overshoot"] = Metric(float(info["Overshoot"]), "%", "overshoot")
     ax[-1].set_xlabel("t [s]")
