@@ -25,8 +25,11 @@ Rigs:
   ``T_fric = T_ml + T_f,m`` [N m].
 * :func:`column_step_rig` - power column with all bodies free (input shaft, motor with
   its power stage, worm, wheel), an output shaft spring load ``k_out`` to ground and
-  torque inputs at the input and output shafts (for column-steps; no study uses it
-  yet and it is not yet tested).
+  torque inputs at the input and output shafts, springs to ground at both shafts
+  (study ``column-steps``).
+* :func:`rack_step_rig` - rack and pinion with both bodies free: torque ``T_p`` on the
+  pinion, force ``F_r`` on the rack, a torsion spring ``k_p`` on the pinion and a spring
+  ``k_r`` on the rack, both to ground (study ``rack-steps``).
 """
 
 from __future__ import annotations
@@ -264,9 +267,10 @@ def column_step_rig() -> Model:
     """Power column with free ports: input shaft (steering-wheel side of the torsion bar),
     motor (current target), output shaft (wheel) on a spring ``k_out`` to ground.
 
-    ``J_sw omega_sw' = T_in - T_tb``; ``J_m omega_m' = k_t i_m - T_ml - T_f,m``;
-    ``J_wg omega_wg' = T_ml + r_wg F_A - T_f,wg``;
-    ``J_ww omega_ww' = T_tb + r_ww F_B - T_f,ww - k_out theta_ww - c_out omega_ww + T_out``.
+    ``J_sw omega_sw' = T_in - T_tb - k_in theta_sw - c_in omega_sw``;
+    ``J_m omega_m' = k_t i_m - T_ml - T_f,m``; ``J_wg omega_wg' = T_ml + r_wg F_A - T_f,wg``;
+    ``J_ww omega_ww' = T_tb + r_ww F_B - T_f,ww - k_out theta_ww - c_out omega_ww + T_out``
+    (torques in N m). A port with ``k = c = 0`` is free.
     """
     bodies = [("sw", "input shaft"), ("m", "motor"), ("wg", "worm"), ("ww", "output shaft")]
     states = []
@@ -283,7 +287,8 @@ def column_step_rig() -> Model:
         _sig("T_out", "N*m", "torque on the output shaft"),
         _sig("k_in", "N*m/rad", "input-shaft spring to ground"),
         _sig("k_out", "N*m/rad", "output-shaft spring to ground"),
-        _sig("c_port", "N*m*s/rad", "damping of the port springs"),
+        _sig("c_in", "N*m*s/rad", "input-shaft spring damping"),
+        _sig("c_out", "N*m*s/rad", "output-shaft spring damping"),
     ]
     outputs = [
         _sig("T_tb", "N*m", "torsion-bar torque"),
@@ -317,8 +322,8 @@ def column_step_rig() -> Model:
             u.i_tgt, x.i_m, x.u_I, x.omega_m, mot, p.power_stage, p.current_controller, nm.i_eps, nm.P_eps
         )
         T_m = mot.k_t * x.i_m
-        T_sp_in = u.k_in * x.theta_sw + u.c_port * x.omega_sw
-        T_sp_out = u.k_out * x.theta_ww + u.c_port * x.omega_ww
+        T_sp_in = u.k_in * x.theta_sw + u.c_in * x.omega_sw
+        T_sp_out = u.k_out * x.theta_ww + u.c_out * x.omega_ww
         xdot = {
             "theta_sw": x.omega_sw,
             "omega_sw": (u.T_in - T_tb - T_sp_in) / p.steering_wheel.J_sw,
@@ -338,3 +343,64 @@ def column_step_rig() -> Model:
         return xdot, y
 
     return Model("column_step_rig", states, inputs, outputs, CepsParams, eq, {"rig": "column_step"})
+
+
+@cache
+def rack_step_rig() -> Model:
+    """Rack and pinion with both ports free, each with a spring to ground.
+
+    ``J_p omega_p' = T_p + r_p F_A - r_bp F_f,p - k_p theta_p - c_p omega_p``;
+    ``m_r v_r' = F_B - F_f,gr + F_r - k_r x_r - c_r v_r`` (units: N m, N). The pinion
+    bearing carries preload plus the mesh reaction, the rack guide (yoke) its preload
+    plus the mesh's separating force.
+    """
+    states = [
+        _sig("theta_p", "rad", "pinion angle"),
+        _sig("omega_p", "rad/s", "pinion speed"),
+        _sig("x_r", "m", "rack position"),
+        _sig("v_r", "m/s", "rack speed"),
+        _sig("p_rp", "m", "LuGre bristle state, rack-pinion mesh"),
+        _sig("p_bp", "m", "LuGre bristle state, pinion bearing"),
+        _sig("p_yk", "m", "LuGre bristle state, rack guide (yoke)"),
+    ]
+    inputs = [
+        _sig("T_p", "N*m", "external torque on the pinion"),
+        _sig("F_r", "N", "external force on the rack along +x"),
+        _sig("k_p", "N*m/rad", "pinion torsion spring to ground"),
+        _sig("c_p", "N*m*s/rad", "pinion spring damping"),
+        _sig("k_r", "N/m", "rack spring to ground"),
+        _sig("c_r", "N*s/m", "rack spring damping"),
+    ]
+    outputs = [
+        _sig("T_spring_p", "N*m", "pinion spring torque k_p theta_p + c_p omega_p"),
+        _sig("F_spring_r", "N", "rack spring force k_r x_r + c_r v_r"),
+        _sig("omega_p", "rad/s", "pinion speed"),
+        _sig("v_r", "m/s", "rack speed"),
+        _sig("v_s", "m/s", "mesh slip speed"),
+        _sig("mu", "1", "mesh friction coefficient"),
+        _sig("F_f_gr", "N", "rack-guide friction force"),
+    ]
+
+    def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
+        rp, nm, b = p.rack_pinion, p.numerics, p.bearings.pinion
+        rm = _rack_mesh(x, x.theta_p, x.omega_p, p)
+        F_bp, pd_bp = contact_friction(x.p_bp, b.r_b * x.omega_p, b.preload + rm.R_a, b.friction, nm.v_eps)
+        F_gr, pd_yk = contact_friction(x.p_yk, x.v_r, p.yoke.preload + rm.F_sep, p.yoke.friction, nm.v_eps)
+        T_sp = u.k_p * x.theta_p + u.c_p * x.omega_p
+        F_sp = u.k_r * x.x_r + u.c_r * x.v_r
+        xdot = {
+            "theta_p": x.omega_p,
+            "omega_p": (u.T_p + rp.r_p * rm.F_a - b.r_b * F_bp - T_sp) / rp.J_p,
+            "x_r": x.v_r,
+            "v_r": (rm.F_b - F_gr + u.F_r - F_sp) / rp.m_r,
+            "p_rp": rm.p_dot,
+            "p_bp": pd_bp,
+            "p_yk": pd_yk,
+        }
+        y = {
+            "T_spring_p": T_sp, "F_spring_r": F_sp, "omega_p": x.omega_p, "v_r": x.v_r,
+            "v_s": rm.v_s, "mu": rm.mu, "F_f_gr": F_gr,
+        }
+        return xdot, y
+
+    return Model("rack_step_rig", states, inputs, outputs, CepsParams, eq, {"rig": "rack_step"})
