@@ -39,14 +39,9 @@ from typing import Any
 from ceps_ctrl import params as P
 from ceps_ctrl.lugre import LuGre, warn_if_not_passive
 from ceps_ctrl.model import Model, Signal, Vars
-from plant.components.bearing import contact_friction
 from plant.components.cardan import intermediate_shaft, shaft_potential
-from plant.components.mesh import (
-    crossed_helical_geometry,
-    mesh_forces,
-    mesh_potential,
-    worm_geometry,
-)
+from plant.components.gear_stages import motor_bearing, rack_stage, worm_stage
+from plant.components.mesh import crossed_helical_geometry, mesh_potential, worm_geometry
 from plant.components.motor import power_stage
 from plant.parameters import CepsParams
 
@@ -163,34 +158,10 @@ def ceps_equations(driver_port: str):
         T_ps = ps_.k * (x.theta_u2 - x.theta_p) + ps_.c * (x.omega_u2 - x.omega_p)
         ish = intermediate_shaft(x.theta_u1, x.omega_u1, x.theta_u2, x.omega_u2, p.intermediate_shaft)
 
-        r_ww = w.r_ww
-        wm = mesh_forces(
-            w.r_wg * x.theta_wg, w.r_wg * x.omega_wg, r_ww * x.theta_ww, r_ww * x.omega_ww,
-            x.p_wm, worm_geometry(w.gamma), w.mesh, nm.v_eps, nm.N_eps,
-        )
-        rm = mesh_forces(
-            rp.r_p * x.theta_p, rp.r_p * x.omega_p, x.x_r, x.v_r,
-            x.p_rp, crossed_helical_geometry(rp.helix_p, rp.helix_r), rp.mesh, nm.v_eps, nm.N_eps,
-        )
-
-        b = p.bearings
-        F_bm, pd_bm = contact_friction(
-            x.p_bm, b.motor.r_b * x.omega_m, b.motor.preload, b.motor.friction, nm.v_eps
-        )
-        F_bwg, pd_bwg = contact_friction(
-            x.p_bwg, b.worm.r_b * x.omega_wg, b.worm.preload + wm.R_a, b.worm.friction, nm.v_eps
-        )
-        F_bww, pd_bww = contact_friction(
-            x.p_bww, b.worm_wheel.r_b * x.omega_ww, b.worm_wheel.preload + wm.R_b,
-            b.worm_wheel.friction, nm.v_eps,
-        )
-        F_bp, pd_bp = contact_friction(
-            x.p_bp, b.pinion.r_b * x.omega_p, b.pinion.preload + rm.R_a, b.pinion.friction, nm.v_eps
-        )
-        T_f_m, T_f_wg = b.motor.r_b * F_bm, b.worm.r_b * F_bwg
-        T_f_ww, T_f_p = b.worm_wheel.r_b * F_bww, b.pinion.r_b * F_bp
-        N_yk = p.yoke.preload + rm.F_sep
-        F_f_gr, pd_yk = contact_friction(x.p_yk, x.v_r, N_yk, p.yoke.friction, nm.v_eps)
+        ws = worm_stage(x.theta_wg, x.omega_wg, x.theta_ww, x.omega_ww, x.p_wm, x.p_bwg, x.p_bww, p)
+        rs = rack_stage(x.theta_p, x.omega_p, x.x_r, x.v_r, x.p_rp, x.p_bp, x.p_yk, p)
+        T_f_m, pd_bm = motor_bearing(x.p_bm, x.omega_m, p)
+        wm, rm = ws.mesh, rs.mesh
 
         rport = p.rack_port
         F_load = u.F_ld + rport.k_ld * x.x_r + rport.c_ld * x.v_r
@@ -209,26 +180,22 @@ def ceps_equations(driver_port: str):
             "theta_m": x.omega_m,
             "omega_m": (T_m - T_ml - T_f_m) / mot.J_m,
             "theta_wg": x.omega_wg,
-            "omega_wg": (T_ml + w.r_wg * wm.F_a - T_f_wg) / w.J_wg,
+            "omega_wg": (T_ml + ws.T_worm) / w.J_wg,
             "theta_ww": x.omega_ww,
-            "omega_ww": (T_tb - T_col + r_ww * wm.F_b - T_f_ww) / w.J_ww,
+            "omega_ww": (T_tb - T_col + ws.T_wheel) / w.J_ww,
             "theta_u1": x.omega_u1,
             "omega_u1": (T_col + ish.T_u1) / ish_p.J_u1,
             "theta_u2": x.omega_u2,
             "omega_u2": (ish.T_u2 - T_ps) / ish_p.J_u2,
             "theta_p": x.omega_p,
-            "omega_p": (T_ps + rp.r_p * rm.F_a - T_f_p) / rp.J_p,
+            "omega_p": (T_ps + rs.T_pinion) / rp.J_p,
             "x_r": x.v_r,
-            "v_r": (rm.F_b - F_f_gr - F_load) / rp.m_r,
+            "v_r": (rs.F_rack - F_load) / rp.m_r,
             "i_m": pw.i_dot,
             "u_I": pw.uI_dot,
-            "p_wm": wm.p_dot,
-            "p_rp": rm.p_dot,
-            "p_yk": pd_yk,
             "p_bm": pd_bm,
-            "p_bwg": pd_bwg,
-            "p_bww": pd_bww,
-            "p_bp": pd_bp,
+            **ws.p_dot,
+            **rs.p_dot,
         }
         y = {
             "T_sw": T_sw, "T_tb": T_tb, "theta_sw": x.theta_sw, "omega_sw": x.omega_sw,
@@ -238,8 +205,8 @@ def ceps_equations(driver_port: str):
             "x_r": x.x_r, "v_r": x.v_r, "F_load": F_load,
             "v_s_wm": wm.v_s, "mu_wm": wm.mu, "N1_wm": wm.N_1, "N2_wm": wm.N_2,
             "v_s_rp": rm.v_s, "mu_rp": rm.mu, "N1_rp": rm.N_1, "N2_rp": rm.N_2,
-            "F_f_gr": F_f_gr, "N_yk": N_yk,
-            "T_f_m": T_f_m, "T_f_wg": T_f_wg, "T_f_ww": T_f_ww, "T_f_p": T_f_p,
+            "F_f_gr": rs.F_f_gr, "N_yk": rs.N_yk,
+            "T_f_m": T_f_m, "T_f_wg": ws.T_f_wg, "T_f_ww": ws.T_f_ww, "T_f_p": rs.T_f_p,
             "v_veh": u.v_veh,
         }
         return xdot, y

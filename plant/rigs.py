@@ -4,7 +4,9 @@ Each rig is a :class:`ceps_ctrl.model.Model` assembled from the plant's own
 component functions (:func:`plant.components.mesh.mesh_forces`,
 :func:`plant.components.motor.power_stage`,
 :func:`plant.components.bearing.contact_friction`); no physics is rewritten here.
-All rigs read the whole plant parameter set (:class:`plant.parameters.CepsParams`).
+The gear stages and bearings are wired once in :mod:`plant.components.gear_stages`,
+shared with the assembled plant. All rigs read the whole plant parameter set
+(:class:`plant.parameters.CepsParams`).
 
 Speed control of a port is *imposed as an input*: the controlled body's speed
 ``omega_ref`` [rad/s] is an input and its angle a state with ``theta' = omega_ref``
@@ -38,8 +40,7 @@ from functools import cache
 from typing import Any
 
 from ceps_ctrl.model import Model, Signal, Vars
-from plant.components.bearing import contact_friction
-from plant.components.mesh import crossed_helical_geometry, mesh_forces, worm_geometry
+from plant.components.gear_stages import motor_bearing, rack_stage, worm_stage
 from plant.components.motor import power_stage
 from plant.parameters import CepsParams
 
@@ -72,13 +73,13 @@ def motor_rig() -> Model:
     ]
 
     def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
-        m, nm, b = p.motor, p.numerics, p.bearings.motor
+        m, nm = p.motor, p.numerics
         pw = power_stage(
             u.i_tgt, x.i_m, x.u_I, u.omega_m, m, p.power_stage, p.current_controller, nm.i_eps, nm.P_eps
         )
-        F_b, pd_b = contact_friction(x.p_bm, b.r_b * u.omega_m, b.preload, b.friction, nm.v_eps)
+        T_f_m, pd_b = motor_bearing(x.p_bm, u.omega_m, p)
         T_m = m.k_t * x.i_m
-        T_shaft = T_m - b.r_b * F_b
+        T_shaft = T_m - T_f_m
         xdot = {"i_m": pw.i_dot, "u_I": pw.uI_dot, "p_bm": pd_b}
         y = {
             "i_m": x.i_m, "T_m": T_m, "T_shaft": T_shaft, "E_cmd": pw.E_cmd, "V_max": pw.V_max,
@@ -116,43 +117,22 @@ def worm_rig() -> Model:
     ]
 
     def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
-        w, nm, b = p.worm, p.numerics, p.bearings
-        r_ww = w.r_ww
-        wm = mesh_forces(
-            w.r_wg * x.theta_wg, w.r_wg * x.omega_wg, r_ww * x.theta_ww, r_ww * u.omega_ww,
-            x.p_wm, worm_geometry(w.gamma), w.mesh, nm.v_eps, nm.N_eps,
-        )
-        F_bwg, pd_bwg = contact_friction(
-            x.p_bwg, b.worm.r_b * x.omega_wg, b.worm.preload + wm.R_a, b.worm.friction, nm.v_eps
-        )
-        F_bww, pd_bww = contact_friction(
-            x.p_bww, b.worm_wheel.r_b * u.omega_ww, b.worm_wheel.preload + wm.R_b,
-            b.worm_wheel.friction, nm.v_eps,
-        )
+        ws = worm_stage(x.theta_wg, x.omega_wg, x.theta_ww, u.omega_ww, x.p_wm, x.p_bwg, x.p_bww, p)
+        wm = ws.mesh
         xdot = {
             "theta_ww": u.omega_ww,
             "theta_wg": x.omega_wg,
-            "omega_wg": (u.T_wg + w.r_wg * wm.F_a - b.worm.r_b * F_bwg) / w.J_wg,
-            "p_wm": wm.p_dot,
-            "p_bwg": pd_bwg,
-            "p_bww": pd_bww,
+            "omega_wg": (u.T_wg + ws.T_worm) / p.worm.J_wg,
+            **ws.p_dot,
         }
         y = {
             "omega_wg": x.omega_wg, "omega_ww": u.omega_ww, "T_wg": u.T_wg,
-            "T_ww": b.worm_wheel.r_b * F_bww - r_ww * wm.F_b,
+            "T_ww": -ws.T_wheel,
             "v_s": wm.v_s, "mu": wm.mu, "N_1": wm.N_1, "N_2": wm.N_2,
         }
         return xdot, y
 
     return Model("worm_rig", states, inputs, outputs, CepsParams, eq, {"rig": "worm"})
-
-
-def _rack_mesh(x: Vars, theta_p: Any, omega_p: Any, p: CepsParams) -> Any:
-    rp, nm = p.rack_pinion, p.numerics
-    return mesh_forces(
-        rp.r_p * theta_p, rp.r_p * omega_p, x.x_r, x.v_r, x.p_rp,
-        crossed_helical_geometry(rp.helix_p, rp.helix_r), rp.mesh, nm.v_eps, nm.N_eps,
-    )
 
 
 @cache
@@ -181,21 +161,17 @@ def rack_rig() -> Model:
     ]
 
     def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
-        rp, nm, b = p.rack_pinion, p.numerics, p.bearings.pinion
-        rm = _rack_mesh(x, x.theta_p, u.omega_p, p)
-        F_bp, pd_bp = contact_friction(x.p_bp, b.r_b * u.omega_p, b.preload + rm.R_a, b.friction, nm.v_eps)
-        F_gr, pd_yk = contact_friction(x.p_yk, x.v_r, p.yoke.preload + rm.F_sep, p.yoke.friction, nm.v_eps)
+        rs = rack_stage(x.theta_p, u.omega_p, x.x_r, x.v_r, x.p_rp, x.p_bp, x.p_yk, p)
+        rm = rs.mesh
         xdot = {
             "theta_p": u.omega_p,
             "x_r": x.v_r,
-            "v_r": (rm.F_b - F_gr + u.F_r) / rp.m_r,
-            "p_rp": rm.p_dot,
-            "p_bp": pd_bp,
-            "p_yk": pd_yk,
+            "v_r": (rs.F_rack + u.F_r) / p.rack_pinion.m_r,
+            **rs.p_dot,
         }
         y = {
-            "omega_p": u.omega_p, "v_r": x.v_r, "T_p": b.r_b * F_bp - rp.r_p * rm.F_a, "F_r": u.F_r,
-            "v_s": rm.v_s, "mu": rm.mu, "F_f_gr": F_gr,
+            "omega_p": u.omega_p, "v_r": x.v_r, "T_p": -rs.T_pinion, "F_r": u.F_r,
+            "v_s": rm.v_s, "mu": rm.mu, "F_f_gr": rs.F_f_gr,
         }
         return xdot, y
 
@@ -225,37 +201,22 @@ def column_drag_rig() -> Model:
     ]
 
     def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
-        w, nm, b, cp = p.worm, p.numerics, p.bearings, p.motor_coupling
-        r_ww = w.r_ww
+        w, cp = p.worm, p.motor_coupling
         T_ml = cp.k * (x.theta_m - x.theta_wg) + cp.c * (u.omega_m - x.omega_wg)
-        wm = mesh_forces(
-            w.r_wg * x.theta_wg, w.r_wg * x.omega_wg, r_ww * x.theta_ww, r_ww * x.omega_ww,
-            x.p_wm, worm_geometry(w.gamma), w.mesh, nm.v_eps, nm.N_eps,
-        )
-        F_bm, pd_bm = contact_friction(
-            x.p_bm, b.motor.r_b * u.omega_m, b.motor.preload, b.motor.friction, nm.v_eps
-        )
-        F_bwg, pd_bwg = contact_friction(
-            x.p_bwg, b.worm.r_b * x.omega_wg, b.worm.preload + wm.R_a, b.worm.friction, nm.v_eps
-        )
-        F_bww, pd_bww = contact_friction(
-            x.p_bww, b.worm_wheel.r_b * x.omega_ww, b.worm_wheel.preload + wm.R_b,
-            b.worm_wheel.friction, nm.v_eps,
-        )
+        ws = worm_stage(x.theta_wg, x.omega_wg, x.theta_ww, x.omega_ww, x.p_wm, x.p_bwg, x.p_bww, p)
+        T_f_m, pd_bm = motor_bearing(x.p_bm, u.omega_m, p)
         xdot = {
             "theta_m": u.omega_m,
             "theta_wg": x.omega_wg,
-            "omega_wg": (T_ml + w.r_wg * wm.F_a - b.worm.r_b * F_bwg) / w.J_wg,
+            "omega_wg": (T_ml + ws.T_worm) / w.J_wg,
             "theta_ww": x.omega_ww,
-            "omega_ww": (r_ww * wm.F_b - b.worm_wheel.r_b * F_bww) / w.J_ww,
-            "p_wm": wm.p_dot,
+            "omega_ww": ws.T_wheel / w.J_ww,
             "p_bm": pd_bm,
-            "p_bwg": pd_bwg,
-            "p_bww": pd_bww,
+            **ws.p_dot,
         }
         y = {
             "omega_m": u.omega_m, "omega_ww": x.omega_ww,
-            "T_fric": T_ml + b.motor.r_b * F_bm, "v_s": wm.v_s,
+            "T_fric": T_ml + T_f_m, "v_s": ws.mesh.v_s,
         }
         return xdot, y
 
@@ -300,24 +261,11 @@ def column_step_rig() -> Model:
     ]
 
     def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
-        w, nm, b, cp, tb, mot = p.worm, p.numerics, p.bearings, p.motor_coupling, p.torsion_bar, p.motor
-        r_ww = w.r_ww
+        w, nm, cp, tb, mot = p.worm, p.numerics, p.motor_coupling, p.torsion_bar, p.motor
         T_tb = tb.k_tb * (x.theta_sw - x.theta_ww) + tb.c_tb * (x.omega_sw - x.omega_ww)
         T_ml = cp.k * (x.theta_m - x.theta_wg) + cp.c * (x.omega_m - x.omega_wg)
-        wm = mesh_forces(
-            w.r_wg * x.theta_wg, w.r_wg * x.omega_wg, r_ww * x.theta_ww, r_ww * x.omega_ww,
-            x.p_wm, worm_geometry(w.gamma), w.mesh, nm.v_eps, nm.N_eps,
-        )
-        F_bm, pd_bm = contact_friction(
-            x.p_bm, b.motor.r_b * x.omega_m, b.motor.preload, b.motor.friction, nm.v_eps
-        )
-        F_bwg, pd_bwg = contact_friction(
-            x.p_bwg, b.worm.r_b * x.omega_wg, b.worm.preload + wm.R_a, b.worm.friction, nm.v_eps
-        )
-        F_bww, pd_bww = contact_friction(
-            x.p_bww, b.worm_wheel.r_b * x.omega_ww, b.worm_wheel.preload + wm.R_b,
-            b.worm_wheel.friction, nm.v_eps,
-        )
+        ws = worm_stage(x.theta_wg, x.omega_wg, x.theta_ww, x.omega_ww, x.p_wm, x.p_bwg, x.p_bww, p)
+        T_f_m, pd_bm = motor_bearing(x.p_bm, x.omega_m, p)
         pw = power_stage(
             u.i_tgt, x.i_m, x.u_I, x.omega_m, mot, p.power_stage, p.current_controller, nm.i_eps, nm.P_eps
         )
@@ -328,13 +276,13 @@ def column_step_rig() -> Model:
             "theta_sw": x.omega_sw,
             "omega_sw": (u.T_in - T_tb - T_sp_in) / p.steering_wheel.J_sw,
             "theta_m": x.omega_m,
-            "omega_m": (T_m - T_ml - b.motor.r_b * F_bm) / mot.J_m,
+            "omega_m": (T_m - T_ml - T_f_m) / mot.J_m,
             "theta_wg": x.omega_wg,
-            "omega_wg": (T_ml + w.r_wg * wm.F_a - b.worm.r_b * F_bwg) / w.J_wg,
+            "omega_wg": (T_ml + ws.T_worm) / w.J_wg,
             "theta_ww": x.omega_ww,
-            "omega_ww": (T_tb + r_ww * wm.F_b - b.worm_wheel.r_b * F_bww - T_sp_out + u.T_out) / w.J_ww,
+            "omega_ww": (T_tb + ws.T_wheel - T_sp_out + u.T_out) / w.J_ww,
             "i_m": pw.i_dot, "u_I": pw.uI_dot,
-            "p_wm": wm.p_dot, "p_bm": pd_bm, "p_bwg": pd_bwg, "p_bww": pd_bww,
+            "p_bm": pd_bm, **ws.p_dot,
         }
         y = {
             "T_tb": T_tb, "T_m": T_m, "T_spring_in": T_sp_in, "T_spring_out": T_sp_out,
@@ -382,24 +330,21 @@ def rack_step_rig() -> Model:
     ]
 
     def eq(x: Vars, u: Vars, p: CepsParams) -> tuple[dict[str, Any], dict[str, Any]]:
-        rp, nm, b = p.rack_pinion, p.numerics, p.bearings.pinion
-        rm = _rack_mesh(x, x.theta_p, x.omega_p, p)
-        F_bp, pd_bp = contact_friction(x.p_bp, b.r_b * x.omega_p, b.preload + rm.R_a, b.friction, nm.v_eps)
-        F_gr, pd_yk = contact_friction(x.p_yk, x.v_r, p.yoke.preload + rm.F_sep, p.yoke.friction, nm.v_eps)
+        rp = p.rack_pinion
+        rs = rack_stage(x.theta_p, x.omega_p, x.x_r, x.v_r, x.p_rp, x.p_bp, x.p_yk, p)
+        rm = rs.mesh
         T_sp = u.k_p * x.theta_p + u.c_p * x.omega_p
         F_sp = u.k_r * x.x_r + u.c_r * x.v_r
         xdot = {
             "theta_p": x.omega_p,
-            "omega_p": (u.T_p + rp.r_p * rm.F_a - b.r_b * F_bp - T_sp) / rp.J_p,
+            "omega_p": (u.T_p + rs.T_pinion - T_sp) / rp.J_p,
             "x_r": x.v_r,
-            "v_r": (rm.F_b - F_gr + u.F_r - F_sp) / rp.m_r,
-            "p_rp": rm.p_dot,
-            "p_bp": pd_bp,
-            "p_yk": pd_yk,
+            "v_r": (rs.F_rack + u.F_r - F_sp) / rp.m_r,
+            **rs.p_dot,
         }
         y = {
             "T_spring_p": T_sp, "F_spring_r": F_sp, "omega_p": x.omega_p, "v_r": x.v_r,
-            "v_s": rm.v_s, "mu": rm.mu, "F_f_gr": F_gr,
+            "v_s": rm.v_s, "mu": rm.mu, "F_f_gr": rs.F_f_gr,
         }
         return xdot, y
 
