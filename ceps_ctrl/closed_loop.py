@@ -170,31 +170,14 @@ class ClosedLoop:
             lib = ctypes.CDLL(str(so))
             dbl = ctypes.POINTER(ctypes.c_double)
             lib.cl_run.restype = ctypes.c_int
+            i64, i32 = ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_int)
+            # matches cl_run() in cl_driver.c: dims, n, Ts, rtol, atol, order, max_steps, h_min,
+            # p, pc, x, xc, mh, h, exo, w, mask, X, Y, M, C, nsteps, fail_k
             lib.cl_run.argtypes = [
-                ctypes.POINTER(_Dims),
-                ctypes.c_int,
-                ctypes.c_double,
-                ctypes.c_double,
-                dbl,
-                ctypes.c_double,
-                ctypes.c_longlong,
-                ctypes.c_double,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                dbl,
-                ctypes.POINTER(ctypes.c_longlong),
-                ctypes.POINTER(ctypes.c_int),
-            ]
+                ctypes.POINTER(_Dims), ctypes.c_int, ctypes.c_double, ctypes.c_double, dbl,
+                ctypes.c_double, ctypes.c_longlong, ctypes.c_double,
+                *[dbl] * 13, i64, i32,
+            ]  # fmt: skip
             self._lib = lib
         return self._lib
 
