@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ceps_ctrl import ops
 from ceps_ctrl.lugre import LuGre
 from ceps_ctrl.params import int_param, param
 
@@ -79,8 +80,6 @@ class Worm:
     @property
     def r_ww(self) -> float:
         """Worm-wheel pitch radius ``r_ww = n_w r_wg tan(gamma)`` [m]."""
-        from ceps_ctrl import ops
-
         return self.n_w * self.r_wg * ops.tan(self.gamma)
 
     def validate(self) -> list[str]:
@@ -131,6 +130,14 @@ class RackPinion:
     helix_r: float = param("rad", "rack tooth angle", ge=0, lt=math.pi / 2)
     m_r: float = param("kg", "rack mass", gt=0)
     mesh: Mesh
+
+    @property
+    def G(self) -> float:
+        """Rack travel per pinion radian ``r_p cos(helix_p) / cos(helix_r)`` [m/rad].
+
+        The mesh keeps its in-plane approach constant, ``q_a s_a = q_b s_b``.
+        """
+        return self.r_p * ops.cos(self.helix_p) / ops.cos(self.helix_r)
 
     def validate(self) -> list[str]:
         mu = self.mesh.friction.mu_ba

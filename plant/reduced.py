@@ -55,8 +55,7 @@ class LumpedFriction:
 
 def rack_gain(p: CepsParams) -> float:
     """Rack travel per pinion radian ``r_p cos(helix_p) / cos(helix_r)`` [m/rad]."""
-    rp = p.rack_pinion
-    return rp.r_p * math.cos(rp.helix_p) / math.cos(rp.helix_r)
+    return p.rack_pinion.G
 
 
 def reflected(p: CepsParams) -> dict[str, float]:

@@ -63,8 +63,7 @@ def kinematic_ratio(rig: str, plant: Any) -> float:
     """
     if rig == "worm":
         return plant.worm.n_w
-    rp = plant.rack_pinion
-    return rp.r_p * np.cos(rp.helix_p) / np.cos(rp.helix_r)
+    return plant.rack_pinion.G
 
 
 def run_case(case: EffCase) -> dict[str, float]:

@@ -122,7 +122,7 @@ def static_estimate(plant, sc: InverseInputScenario, T_tb_mean: float) -> dict[s
     dT = sc.gradient_step
     geo = crossed_helical_geometry(rp.helix_p, rp.helix_r)
     eta_ba = efficiency_closed_form(geo, rp.mesh.beta, rp.mesh.friction.mu_c)[1]
-    r_eff = rp.r_p * np.cos(rp.helix_p) / np.cos(rp.helix_r)
+    r_eff = rp.G
     cp = load_map()
     B = lambda T: float(boost(T, sc.vehicle_speed, cp.boost))  # noqa: E731
     K_a = (B(abs(T_tb_mean) + dT) - B(abs(T_tb_mean) - dT)) / (2 * dT)

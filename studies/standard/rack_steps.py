@@ -83,8 +83,7 @@ class RackRun:
 
 def ratio(plant: Any) -> float:
     """``G = r_p cos(helix_p) / cos(helix_r)`` [m/rad]: rack travel per pinion angle."""
-    rp = plant.rack_pinion
-    return float(rp.r_p * np.cos(rp.helix_p) / np.cos(rp.helix_r))
+    return float(plant.rack_pinion.G)
 
 
 def ideal(plant: Any, name: str, case: Any) -> float:
