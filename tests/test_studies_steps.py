@@ -21,6 +21,7 @@ import pytest
 from plant.ceps import friction_contacts, load_params
 from plant.components.mesh import efficiency_closed_form, worm_geometry
 from studies.standard import column_steps, rack_steps
+from studies.standard._steps import step_metrics
 
 TINY_MU = 1e-6  # [1] "frictionless": every contact's mu_c = mu_ba
 
@@ -153,7 +154,7 @@ def test_column_frictionless_motor_step_ratio_frequency_and_mirror(plant):
                                       "metrics.tail": 0.5})
     run = column_steps.run_case(column_steps.ColumnRun(p, sc.motor, sc.integration))
     w, tb = p.worm, p.torsion_bar
-    up = column_steps.step_metrics(run.t, run.up.y["T_spring_out"], 0.0, sc.metrics)
+    up = step_metrics(run.t, run.up.y["T_spring_out"], 0.0, sc.metrics)
     ideal = w.n_w * sc.motor.step
     assert up["settled"] == pytest.approx(ideal, rel=5e-3)
     # hand modes: output shaft with the reflected worm and motor, J_o = J_ww + n^2 (J_m + J_wg),
@@ -172,7 +173,7 @@ def test_column_frictionless_motor_step_ratio_frequency_and_mirror(plant):
     assert abs(up["f_ring"] / f_bare - 1) > 0.02
     # mirror: in a linear plant y_down(t) = y_up(T + t) - y_up(t); the up run has (nearly)
     # settled, so the step down is the step up reflected about the settled value
-    dn = column_steps.step_metrics(run.t, run.down.y["T_spring_out"], float(run.up.y["T_spring_out"][-1]),
+    dn = step_metrics(run.t, run.down.y["T_spring_out"], float(run.up.y["T_spring_out"][-1]),
                                    sc.metrics)
     assert dn["overshoot"] == pytest.approx(up["overshoot"], abs=0.03)
     assert dn["f_ring"] == pytest.approx(up["f_ring"], rel=0.01)
@@ -236,7 +237,7 @@ def test_rack_frictionless_pinion_step_ratio_frequency_and_mirror(plant):
     rp = p.rack_pinion
     G = rp.r_p * math.cos(rp.helix_p) / math.cos(rp.helix_r)
     y_up, y_dn = run.up.y["F_spring_r"], run.down.y["F_spring_r"]
-    up = column_steps.step_metrics(run.t, y_up, 0.0, sc.metrics)
+    up = step_metrics(run.t, y_up, 0.0, sc.metrics)
     assert up["settled"] == pytest.approx(sc.pinion.step / G, rel=2e-3)
     # hand modes: rack on its spring, the pinion as an equivalent mass J_p / G^2 at the
     # rack, joined by the one-flank mesh k_c cos(beta) cos(helix_r)^2 (loads >> preload)
@@ -247,6 +248,6 @@ def test_rack_frictionless_pinion_step_ratio_frequency_and_mirror(plant):
     f_1dof = math.sqrt(sc.pinion.k_load / m_eff * (1 - zeta**2)) / (2 * np.pi)
     assert f_lo == pytest.approx(f_1dof, rel=0.02)  # the stiff mesh barely matters
     assert up["f_ring"] == pytest.approx(f_lo, rel=0.015)
-    dn = column_steps.step_metrics(run.t, y_dn, float(y_up[-1]), sc.metrics)
+    dn = step_metrics(run.t, y_dn, float(y_up[-1]), sc.metrics)
     assert dn["overshoot"] == pytest.approx(up["overshoot"], abs=0.03)
     assert np.max(np.abs(y_dn - (y_up[-1] - y_up))) < 0.05 * sc.pinion.step / G

@@ -1,7 +1,7 @@
 """Rack-and-pinion step responses from its two ports (paper Fig. 11).
 
 Rig :func:`plant.rigs.rack_step_rig`, both bodies free. Two cases, each stepped up
-from rest and then down from its end state (:func:`studies.standard.column_steps.simulate_up_down`):
+from rest and then down from its end state (:func:`studies.standard._steps.simulate_up_down`):
 
 * ``pinion``: torque step ``T_p`` [N m] on the pinion, the rack held by a spring
   ``k_load`` [N/m]; response the rack-spring force ``F_spring_r`` [N].
@@ -24,7 +24,7 @@ import numpy as np
 from ceps_ctrl.params import int_param, param
 from plant import rigs
 from studies.standard._rigsim import RigIntegration, run_cases
-from studies.standard.column_steps import (
+from studies.standard._steps import (
     StepMetricsSpec,
     UpDown,
     case_metrics,
