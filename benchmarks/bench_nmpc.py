@@ -101,16 +101,17 @@ def ipopt_solver(R):
     N, nq = R.N, R.nq
     U, x0, up0, q = ca.MX.sym("U", N), ca.MX.sym("x0", R.nx), ca.MX.sym("up", 1), ca.MX.sym("q", nq)
     x, up, J, g = x0, up0, 0, []
+    qc = R.common(q)
     for k in range(N):
-        g.append(R.constraint(x, U[k], up, q))
-        x = R.phi(x, U[k], q)
-        J += 0.5 * ca.sumsqr(R.residual(x, U[k], up, q))
+        g.append(R.constraint(x, U[k], up, qc))
+        x = R.phi(x, U[k], qc)
+        J += 0.5 * ca.sumsqr(R.stage_residual(k, x, U[k], up, q))
         up = U[k]
     nlp = {"x": U, "p": ca.vertcat(x0, up0, q), "f": J, "g": ca.vertcat(*g)}
     opts = {"ipopt.tol": 1e-10, "ipopt.print_level": 0, "print_time": False}
     S = ca.nlpsol("ipopt_ref", "ipopt", nlp, opts)
     qs = ca.SX.sym("q", nq)
-    bnd = ca.Function("bnd", [qs], [ca.SX(e) for e in R.bounds(qs)])
+    bnd = ca.Function("bnd", [qs], [ca.SX(e) for e in R.bounds(R.common(qs))])
     return S, bnd
 
 
@@ -141,12 +142,14 @@ def bench_dompc(params, probs, N: int, every: int) -> np.ndarray | None:
     x = model.set_variable("_x", "x", (6, 1))
     u = model.set_variable("_u", "u", (1, 1))
     q = model.set_variable("_tvp", "q", (pk.n, 1))
+    ns = len(NM.STAGE)
+    sk = model.set_variable("_tvp", "s", (ns, 1))  # the stage's reference (T_ref, i_ref)
     model.set_rhs("x", NM.prediction_rhs(st, x, u, q))
     v = pk.view(q)
     T = ca.mtimes(NM.matrix(st, "C_T", v["C_T"]), x[:5])
     E = ca.mtimes(NM.matrix(st, "C_E", v["C_E"]), x[:5]) + NM.matrix(st, "D_E", v["D_E"]) * u
-    model.set_expression("track", 0.5 * (v["sw"][0] * (T - v["T_ref"])) ** 2
-                         + 0.5 * (v["sw"][1] * (u - v["i_ref"])) ** 2)  # fmt: skip
+    model.set_expression("track", 0.5 * (v["sw"][0] * (T - sk[0])) ** 2
+                         + 0.5 * (v["sw"][1] * (u - sk[1])) ** 2)  # fmt: skip
     model.set_expression("E_hi", E - v["V_max"])
     model.set_expression("E_lo", -E - v["V_max"])
     model.setup()
@@ -164,8 +167,11 @@ def bench_dompc(params, probs, N: int, every: int) -> np.ndarray | None:
     tvp = mpc.get_tvp_template()
 
     def tvp_fun(_t):
+        qq = cur["q"]
         for k in range(N + 1):
-            tvp["_tvp", k, "q"] = cur["q"]
+            tvp["_tvp", k, "q"] = qq[: pk.n]
+            j = pk.n + ns * min(k, N - 1)
+            tvp["_tvp", k, "s"] = qq[j : j + ns]
         return tvp
 
     mpc.set_tvp_fun(tvp_fun)

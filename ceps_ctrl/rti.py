@@ -1,12 +1,14 @@
 """Gauss-Newton real-time iteration (RTI) of a condensed discrete-time optimal control problem.
 
 The problem over a horizon of ``N`` samples, inputs ``U = (u_0, ..., u_{N-1})`` (``nu`` each),
-the initial state ``x_0`` and the stage data ``q`` given, ``u_{-1}`` the input applied last::
+the initial state ``x_0`` and the data ``q = (q_c, s_0, ..., s_{N-1})`` given (``q_c`` common to
+every stage, ``s_k`` the per-stage part of ``ns`` entries, e.g. a reference trajectory; ``ns``
+may be 0), ``u_{-1}`` the input applied last::
 
-    min_U  1/2 sum_{k=0}^{N-1} || r(x_{k+1}, u_k, u_{k-1}, q) ||^2
-    s.t.   x_{k+1} = phi(x_k, u_k, q)
-           lbu(q) <= u_k <= ubu(q)
-           lbc(q) <= c(x_k, u_k, u_{k-1}, q) <= ubc(q)                    k = 0 .. N-1
+    min_U  1/2 sum_{k=0}^{N-1} || r(x_{k+1}, u_k, u_{k-1}, q_c, s_k) ||^2
+    s.t.   x_{k+1} = phi(x_k, u_k, q_c)
+           lbu(q_c) <= u_k <= ubu(q_c)
+           lbc(q_c) <= c(x_k, u_k, u_{k-1}, q_c) <= ubc(q_c)              k = 0 .. N-1
 
 One RTI per sample (Diehl, Bock, Schloeder 2005; Gros et al. 2020): linearise along the guess
 ``U`` (forward simulation, ``A_k = dphi/dx``, ``B_k = dphi/du``), condense the states out
@@ -161,16 +163,19 @@ class RTI:
     """The condensed Gauss-Newton RTI of the module docstring.
 
     Args:
-        phi: ``(x, u, q) -> x_next`` (SX Function, the discretised dynamics).
-        residual: ``(x_next, u, u_prev, q) -> r`` (SX Function, the stage residual).
-        constraint: ``(x, u, u_prev, q) -> c`` (SX Function) or None.
-        bounds: ``q -> (lbu, ubu, lbc, ubc)`` as SX expressions of ``q`` (per stage, the same for
+        phi: ``(x, u, q_c) -> x_next`` (SX Function, the discretised dynamics).
+        residual: ``(x_next, u, u_prev, q_c) -> r``, or ``(x_next, u, u_prev, q_c, s_k) -> r`` when
+            ``ns > 0`` (SX Function, the stage residual).
+        constraint: ``(x, u, u_prev, q_c) -> c`` (SX Function) or None.
+        bounds: ``q_c -> (lbu, ubu, lbc, ubc)`` as SX expressions of ``q_c`` (per stage, the same for
             every stage).
-        N: horizon [samples]; settings: the QP solve.
+        N: horizon [samples]; settings: the QP solve; ns: per-stage data entries.
 
     Functions (SX, with the QP as a call node): ``condense(x0, U, u_prev, q) -> (H, g, A, lba, uba,
     lbx, ubx)`` and ``step(x0, U, u_prev, q) -> (u0, U_next, ok, dU, kkt)``, ``U`` stacked stage
-    by stage (``N nu``), ``kkt = [primal violation, relative stationarity residual]``.
+    by stage (``N nu``), ``q`` of ``nq = nq_c + N ns`` entries, ``kkt = [primal violation,
+    relative stationarity residual]``. :meth:`common`, :meth:`stage` and :meth:`stage_residual`
+    slice ``q`` for other solvers of the same problem.
     """
 
     def __init__(
@@ -182,25 +187,45 @@ class RTI:
         N: int,
         settings: QPSettings,
         name: str = "rti",
+        ns: int = 0,
     ) -> None:
         if int(N) < 1:
             raise ValueError(f"{name}: the horizon must be at least one sample, got {N}")
-        self.N, self.settings, self.name = int(N), settings, name
-        self.nx, self.nu, self.nq = phi.size1_in(0), phi.size1_in(1), phi.size1_in(2)
+        self.N, self.settings, self.name, self.ns = int(N), settings, name, int(ns)
+        self.nx, self.nu, self.nq_c = phi.size1_in(0), phi.size1_in(1), phi.size1_in(2)
+        self.nq = self.nq_c + self.N * self.ns
         self.nr = residual.size1_out(0)
         self.nc = 0 if constraint is None else constraint.size1_out(0)
         self.phi, self.residual, self.constraint, self.bounds = phi, residual, constraint, bounds
         self._build()
 
+    def common(self, q: Any) -> Any:
+        """The common part ``q_c`` of the data vector ``q``."""
+        return q[: self.nq_c]
+
+    def stage(self, q: Any, k: int) -> Any:
+        """The per-stage part ``s_k`` of ``q`` (empty when ``ns = 0``)."""
+        i0 = self.nq_c + k * self.ns
+        return q[i0 : i0 + self.ns]
+
+    def stage_residual(self, k: int, x_next: Any, u: Any, u_prev: Any, q: Any) -> Any:
+        """Stage ``k``'s residual on the full data vector ``q``."""
+        qc = self.common(q)
+        if self.ns:
+            return self.residual(x_next, u, u_prev, qc, self.stage(q, k))
+        return self.residual(x_next, u, u_prev, qc)
+
     def _lin(self) -> tuple[ca.Function, ca.Function, ca.Function | None]:
-        nx, nu, nq = self.nx, self.nu, self.nq
+        nx, nu, nq = self.nx, self.nu, self.nq_c
         x, u, up, q = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("up", nu), ca.SX.sym("q", nq)
+        s = ca.SX.sym("s", self.ns)
         xn = self.phi(x, u, q)
         dyn = ca.Function(f"{self.name}_dyn", [x, u, q], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
-        r = self.residual(x, u, up, q)
+        r = self.residual(x, u, up, q, s) if self.ns else self.residual(x, u, up, q)
         res = ca.Function(
-            f"{self.name}_res", [x, u, up, q], [r, ca.jacobian(r, x), ca.jacobian(r, u), ca.jacobian(r, up)]
-        )
+            f"{self.name}_res", [x, u, up, q, s],
+            [r, ca.jacobian(r, x), ca.jacobian(r, u), ca.jacobian(r, up)],
+        )  # fmt: skip
         con = None
         if self.constraint is not None:
             c = self.constraint(x, u, up, q)
@@ -215,7 +240,8 @@ class RTI:
         N, nx, nu, nq, nc = self.N, self.nx, self.nu, self.nq, self.nc
         nU = N * nu
         x0, U = ca.SX.sym("x0", nx), ca.SX.sym("U", nU)
-        u_prev, q = ca.SX.sym("u_prev", nu), ca.SX.sym("q", nq)
+        u_prev, q_all = ca.SX.sym("u_prev", nu), ca.SX.sym("q", nq)
+        q = self.common(q_all)
         dyn, res, con = self._lin()
         lbu, ubu, lbc, ubc = self.bounds(q)
 
@@ -241,7 +267,7 @@ class RTI:
                 uba.append(ubc - c)
             xn, Ak, Bk = dyn(xk, u[k], q)
             S = ca.mtimes(Ak, S) + ca.mtimes(Bk, E(k))
-            r, rx, ru, rup = res(xn, u[k], upk, q)
+            r, rx, ru, rup = res(xn, u[k], upk, q, self.stage(q_all, k))
             J = ca.mtimes(rx, S) + ca.mtimes(ru, E(k)) + ca.mtimes(rup, E(k - 1))
             H += ca.mtimes(J.T, J)
             g += ca.mtimes(J.T, r)
@@ -253,7 +279,7 @@ class RTI:
         uba = ca.vertcat(*uba) if nc else ca.SX(0, 1)
         lbx = ca.repmat(lbu, N, 1) - U
         ubx = ca.repmat(ubu, N, 1) - U
-        ins, in_names = [x0, U, u_prev, q], ["x0", "U", "u_prev", "q"]
+        ins, in_names = [x0, U, u_prev, q_all], ["x0", "U", "u_prev", "q"]
         self.condense = ca.Function(
             f"{self.name}_condense", ins, [H, g, A, lba, uba, lbx, ubx], in_names,
             ["H", "g", "A", "lba", "uba", "lbx", "ubx"],
@@ -279,7 +305,7 @@ class RTI:
             ["H", "g", "A", "lba", "uba", "lbx", "ubx"], ["dU", "lam_a", "lam_x"],
         )  # fmt: skip
         # ---------------------------------------------------------------------- the step
-        Hc, gc, Ac, lbac, ubac, lbxc, ubxc = self.condense(x0, U, u_prev, q)
+        Hc, gc, Ac, lbac, ubac, lbxc, ubxc = self.condense(x0, U, u_prev, q_all)
         dU, lam_a, lam_x = self.qp(Hc, gc, Ac, lbac, ubac, lbxc, ubxc)
         viol = ca.mmax(ca.vertcat(0.0, lbxc - dU, dU - ubxc))
         if nc:

@@ -18,8 +18,10 @@
       z'  = w - sigma0 |w| z / g(w)
       T_f = sigma0 z + sigma1(w) z' + b w + L(T_a) sigma0 z / g(w),   T_a = r_m k_t i_m
 
-  entering the column as the rack force ``F = F_hat + T_f / G`` (``G`` the rack's ratio to the
-  column, so ``G F`` is the column torque);
+  entering the column as the rack force ``F = F_hat + k_rack G (theta_ww - theta_ww,0) +
+  kappa_pred T_f / G`` (``G`` the rack's ratio to the column, so ``G F`` is the column torque;
+  the estimated force locally a spring; ``kappa_pred`` the share of the friction predicted,
+  and so compensated);
 * discretised by :func:`ceps_ctrl.rti.split_step`: ``z`` and ``i_m`` (rates affine in
   themselves) exactly over each sub-step with the others held, RK4 on the mechanics.
 
@@ -32,14 +34,21 @@ difference of ``T_tb_s / k_tb``; the driver torque held at ``T_tb_s`` (the wheel
 part, clipped to ``+-g(w)/sigma0``).
 
 **Objective**: the torsion-bar torque follows the steering feel of the frictionless reference
-system (the map on the frictionless plant), quasi-static at the estimated rack force and
-column speed: ``T_ref + B(T_ref, v) = G F_hat + K_d r_m w / n_w`` (``B`` the boost curve, the
-right side the column torque the rack and the map's damping ask), solved by Newton from the
-last value; the current ``i_ref = (B(T_ref) - K_d r_m w / n_w) / (n_w k_t)`` that system would
-draw. Stage residuals ``sqrt(w_T) (T_tb,k+1 - T_ref)``, ``sqrt(w_i) (u_k - i_ref)``,
-``sqrt(w_di) (u_k - u_k-1)``. Constraints: ``|u_k| <= i_max``, ``|u_k - u_k-1| <= di_max T_s``,
-``|E_cmd,k| <= V_max`` (voltage with back-EMF; ``V_max`` of the design model at the
-estimated current).
+system (the map on the frictionless plant) from the estimated rack force and steering state:
+that system, the prediction's mechanics without the lumped friction and the standard map in
+the loop as the ECU runs it (lead, boost, filtered motor-speed damping), is simulated over the
+horizon from the same initial state (:func:`reference_trajectory`), giving per stage the torque
+``T_ref,k+1`` it would have and the current ``i_ref,k`` it would draw (plus ``kappa_ff`` times
+the EKF's friction, at the map's calibration). Stage residuals ``sqrt(w_T) (T_tb,k+1 -
+T_ref,k+1)``, ``sqrt(w_i) (u_k - i_ref,k)``, ``sqrt(w_di) (u_k - u_k-1)``. The prediction and
+the reference share the estimated rack force, so an error in it (the EKF cannot tell rack force
+from friction while the column sticks) moves both alike and leaves the tracking error, which is
+the friction the prediction carries (``kappa_pred`` times the lumped element) and what the
+current does about it. (A quasi-static target, ``T_ref + B(T_ref) = G F_hat + damping``, asks
+the torque at once: it takes the column's inertia out of the feel and puts the rack-force
+estimate's error straight into the target; on this plant that loop cycled.) Constraints:
+``|u_k| <= i_max``, ``|u_k - u_k-1| <= di_max T_s``, ``|E_cmd,k| <= V_max`` (voltage with
+back-EMF; ``V_max`` of the design model at the estimated current).
 
 **Solver**: :class:`ceps_ctrl.rti.RTI` (one linearise-condense-QP-update per sample, the
 guess the shifted last solution). **Safety**: if the QP check fails (solver failure,
@@ -113,13 +122,13 @@ class QP:
 @dataclass(frozen=True)
 class Estimation:
     f_twist: float = param("Hz", "cut-off of the torsion-bar twist-rate filter", gt=0, typical=(1.0, 400.0))
-    n_newton: int = int_param("Newton iterations of the reference torque per sample", ge=1, le=50)
     frictionless_scale: float = param("1", "friction of the prediction's mechanics, times", gt=0, lt=1)
     omega_eps: float = param("rad/s", "smooth |w| of the lumped element", gt=0, typical=(1e-7, 1e-2))
     k_rack: float = param("N/m", "rack-load stiffness the prediction assumes about the estimate", ge=0)
     kappa_ff: float = param(
         "1", "share of the EKF's friction in the current the penalty centres on", ge=0, le=1.5
     )
+    kappa_pred: float = param("1", "share of the lumped friction the prediction applies", ge=0, le=1.5)
 
 
 @dataclass(frozen=True)
@@ -289,8 +298,8 @@ def _stage_pack(st: Structure) -> _Pack:
     for name, c in zip(MATRICES, st.constants, strict=True):
         q.add(name, sum(v is None for v in c))
     for name, r in (
-        ("G", 1), ("r_m", 1), ("k_t", 1), ("T_drv", 1), ("F", 1), ("T_ref", 1), ("i_ref", 1), ("V_max", 1),
-        ("lugre", 7), ("load", 3), ("w_eps", 1), ("sw", 3), ("lim", 2), ("k_rack", 1), ("theta0", 1),
+        ("G", 1), ("r_m", 1), ("k_t", 1), ("T_drv", 1), ("F", 1), ("V_max", 1), ("lugre", 7), ("load", 3),
+        ("w_eps", 1), ("sw", 3), ("lim", 2), ("k_rack", 1), ("theta0", 1), ("kappa_f", 1),
     ):  # fmt: skip
         q.add(name, r)
     return q
@@ -342,17 +351,25 @@ def prediction_rhs(st: Structure, x: Any, u: Any, q: Any) -> Any:
     xm, z = x[:5], x[5]
     zd, T_f = lumped_friction(z, xm[3], xm[4], v)
     F = v["F"] + v["k_rack"] * v["G"] * (xm[2] - v["theta0"])  # the rack force, locally a spring
-    uu = ca.vertcat(v["T_drv"], u[0], F + T_f / v["G"])
+    uu = ca.vertcat(v["T_drv"], u[0], F + v["kappa_f"] * T_f / v["G"])
     A, B = matrix(st, "A", v["A"]), matrix(st, "B", v["B"])
     return ca.vertcat(ca.mtimes(A, xm) + ca.mtimes(B, uu), zd)
 
 
-def residual(st: Structure, xn: Any, u: Any, up: Any, q: Any) -> Any:
-    """Stage residuals (module docstring)."""
+STAGE = ("T_ref", "i_ref")  # the per-stage data: reference torque at k+1 [N m], reference current [A]
+
+
+def torque(st: Structure, x: Any, q: Any) -> Any:
+    """The torsion-bar torque ``T_tb = C_T x_m`` [N m] of a prediction state ``x``."""
     v = _stage_pack(st).view(q)
-    sw = v["sw"]  # sqrt of w_T, w_i, w_di
-    T = ca.mtimes(matrix(st, "C_T", v["C_T"]), xn[:5])
-    return ca.vertcat(sw[0] * (T - v["T_ref"]), sw[1] * (u[0] - v["i_ref"]), sw[2] * (u[0] - up[0]))
+    return ca.mtimes(matrix(st, "C_T", v["C_T"]), x[:5])
+
+
+def residual(st: Structure, xn: Any, u: Any, up: Any, q: Any, s: Any) -> Any:
+    """Stage residuals (module docstring); ``s = (T_ref,k+1, i_ref,k)`` the stage's reference."""
+    sw = _stage_pack(st).view(q)["sw"]  # sqrt of w_T, w_i, w_di
+    T = torque(st, xn, q)
+    return ca.vertcat(sw[0] * (T - s[0]), sw[1] * (u[0] - s[1]), sw[2] * (u[0] - up[0]))
 
 
 def constraint(st: Structure, x: Any, u: Any, up: Any, q: Any) -> Any:
@@ -372,7 +389,8 @@ def rti(N: int, n_sub: int, Ts: float, qs: QPSettings, st: Structure) -> RTI:
         fast=[PRED_STATES.index("z")], h=Ts, n_sub=n_sub, name="nmpc_phi",
     )  # fmt: skip
     x, u, up, q = ca.SX.sym("x", 6), ca.SX.sym("u", 1), ca.SX.sym("up", 1), ca.SX.sym("q", pk.n)
-    res = ca.Function("nmpc_res", [x, u, up, q], [residual(st, x, u, up, q)])
+    s = ca.SX.sym("s", len(STAGE))
+    res = ca.Function("nmpc_res", [x, u, up, q, s], [residual(st, x, u, up, q, s)])
     con = ca.Function("nmpc_con", [x, u, up, q], [constraint(st, x, u, up, q)])
 
     def bounds(q: Any) -> tuple[Any, Any, Any, Any]:
@@ -381,34 +399,58 @@ def rti(N: int, n_sub: int, Ts: float, qs: QPSettings, st: Structure) -> RTI:
         V = v["V_max"]
         return -i_max, i_max, ca.vertcat(-du, -V), ca.vertcat(du, V)
 
-    return RTI(phi, res, con, bounds, N, qs, name=f"nmpc_{qs.solver}")
+    return RTI(phi, res, con, bounds, N, qs, name=f"nmpc_{qs.solver}", ns=len(STAGE))
 
 
 # ------------------------------------------------------------------------- reference
-def reference_fn(mp: SM.StandardMapParams, n_newton: int) -> ca.Function:
-    """``(y, v, T0, pmap) -> (T_ref, B(T_ref))``: ``T + B(T, v) = y`` by ``n_newton`` Newton steps
-    from ``T0`` [N m] (``h' = 1 + B' >= 1``, so each step is defined), ``pmap`` the map's parameters."""
-    pm = ca.SX.sym("pmap", len(P.float_leaves(SM.StandardMapParams, mp)))
-    sp = P.symbolic(SM.StandardMapParams, pm, mp)
-    y, v, T0, Ts = ca.SX.sym("y"), ca.SX.sym("v"), ca.SX.sym("T0"), ca.SX.sym("T")
-    hB = SM.boost(Ts, v, sp.boost)
-    hfun = ca.Function("href", [Ts, v, pm], [Ts + hB, 1 + ca.jacobian(hB, Ts), hB])
-    T = T0
-    for _ in range(n_newton):
-        hv, dh, _ = hfun(T, v, pm)
-        T = T - (hv - y) / dh
-    return ca.Function("nmpc_reference", [y, v, T0, pm], [T, hfun(T, v, pm)[2]])
+def reference_trajectory(
+    R: RTI, st: Structure, mp: SM.StandardMapParams, x0: Any, q_ref: Any, T0: Any, mt: SM.MapTerms,
+    v_veh: Any, T_f: Any, kappa_ff: Any, r_m: Any,
+) -> tuple[Any, Any]:
+    """The frictionless reference system over the horizon: ``(S, i_ref_0)``.
+
+    From the prediction's initial state ``x0`` (the estimated steering state and rack force),
+    the design model without friction (``q_ref``: the stage data with the lumped friction off)
+    runs with the standard map in the loop, sample by sample as the ECU runs it
+    (:func:`controllers.standard_map.map_terms`): at stage 0 the map's own terms ``mt`` of this
+    sample (its lead and speed-filter states, the measured torque ``T0`` [N m]); at stage k >= 1
+    the lead of the predicted torque ``T_k = C_T x_k``, the speed filter of the predicted motor
+    speed ``r_m omega_ww,k``, the boost at ``v_veh`` [m/s]. Per stage ``S`` holds
+    ``T_ref,k+1 = C_T x_ref,k+1`` [N m] (the torque that system gives) and the current the
+    penalty centres on, the reference's current plus ``kappa_ff`` times the estimated column
+    friction ``T_f`` [N m] (at the map's calibration). The reference shares the prediction's
+    rack force and mechanics, so an error of the estimated rack force moves both alike.
+    """
+    Ts = 1.0 / mp.sample_rate
+    b0, b1, a1 = SM.lead_coefficients(mp.lead, Ts)
+    l_w = SM.first_order_gain(mp.damping.f_lp, Ts)
+    x, T_prev, T_l, w_f = x0, T0, mt.T_lead, mt.omega_m
+    T_col = mt.T_boost + mt.T_damp
+    S, i_first = [], None
+    for k in range(R.N):
+        if k > 0:
+            T_k = torque(st, x, q_ref)
+            T_l = b0 * T_k + b1 * T_prev - a1 * T_l
+            w_f = w_f + l_w * (r_m * x[3] - w_f)
+            T_prev = T_k
+            T_col = SM.boost(T_l, v_veh, mp.boost) - mp.damping.K_d * w_f / mp.n_w
+        i_k = SM.command(T_col, mp)["i_tgt"]
+        x = R.phi(x, i_k, q_ref)
+        i_c = SM.command(T_col + kappa_ff * T_f, mp)["i_tgt"]
+        S += [torque(st, x, q_ref), i_c]
+        i_first = i_c if i_first is None else i_first
+    return ca.vertcat(*S), i_first
 
 
 # ------------------------------------------------------------------------------- law
 NMPC_STATES = (
-    Signal("T_ref_prev", "N*m", "last reference torque (Newton start)"),
     Signal("w_tw", "rad/s", "filtered torsion-bar twist rate"),
     Signal("i_prev", "A", "current target applied last sample"),
     Signal("n_fallback", "1", "samples that fell back to the standard map"),
 )
 OUTPUTS = SM.OUTPUTS + (
-    Signal("T_ref", "N*m", "reference torsion-bar torque (frictionless steering feel)"),
+    Signal("T_ref", "N*m", "reference torsion-bar torque at the next sample (frictionless steering feel)"),
+    Signal("i_ref", "A", "the current the penalty centres on at this sample"),
     Signal("T_f_hat", "N*m", "EKF column friction"),
     Signal("F_r_hat", "N", "estimated rack force"),
     Signal("i_nmpc", "A", "the NMPC's current (before the fallback choice)"),
@@ -438,21 +480,22 @@ def state_signals(params: NMPCParams) -> tuple[Signal, ...]:
     return out
 
 
-def stage_data(p: NMPCParams, st: Structure, lin: list[Any], T_drv: Any, F: Any, T_ref: Any, i_ref: Any,
-               V: Any, theta0: Any) -> Any:
-    """The stage-data vector ``q`` (:func:`_stage_pack` order)."""
+def stage_data(p: NMPCParams, st: Structure, lin: list[Any], T_drv: Any, F: Any, V: Any, theta0: Any,
+               kappa_f: Any) -> Any:
+    """The common stage-data vector ``q_c`` (:func:`_stage_pack` order); ``kappa_f`` [1] the share
+    of the lumped friction the dynamics apply."""
     G, r_m, k_t = lin[5:8]
     f, pre, t = p.friction, p.presliding, p.tuning
     w = t.weights
     parts = [matrix_values(st, n, lin[i]) for i, n in enumerate(MATRICES)]
     parts += [
-        G, r_m, k_t, T_drv, F, T_ref, i_ref, V,
+        G, r_m, k_t, T_drv, F, V,
         ca.vertcat(f.T_c, f.T_s, f.omega_s, pre.sigma0, pre.sigma1, pre.omega_d, f.b),
         ca.vertcat(f.k_L, f.T_a0, t.estimation.omega_eps * f.T_c),
         t.estimation.omega_eps,
         ca.vertcat(ca.sqrt(w.w_T), ca.sqrt(w.w_i), ca.sqrt(w.w_di)),
         ca.vertcat(t.limits.i_max, t.limits.di_max / p.map.sample_rate),
-        t.estimation.k_rack, theta0,
+        t.estimation.k_rack, theta0, kappa_f,
     ]  # fmt: skip
     return ca.vertcat(*parts)
 
@@ -512,22 +555,23 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     mask = tuple(friction_mask(params.model))
     st = structure(mask)
     lin = _linear_fn(mask)(pv, t.estimation.frictionless_scale)
-    G, r_m, k_tb, c_tb = lin[5], lin[6], lin[8], lin[9]
+    r_m, k_tb, c_tb = lin[6], lin[8], lin[9]
     l_tw = SM.first_order_gain(t.estimation.f_twist, Ts)
     w_tw = xc.w_tw + l_tw * ((m.T_tb_s - xc.T_prev) / (Ts * k_tb) - xc.w_tw)
     x0 = ca.vertcat(th_c + (m.T_tb_s - c_tb * w_tw) / k_tb, w_c + w_tw, th_c, w_c, i_c, 0.0)
-    # reference feel
     mp = p.map
-    damp = mp.damping.K_d * r_m * w_c / mp.n_w
-    ref = reference_fn(params.map, params.tuning.estimation.n_newton)
-    T_ref, B_ref = ref(G * F_hat + damp, m.v_veh_s, xc.T_ref_prev, ca.vertcat(*vector(p.map)))
-    i_ref = SM.command(B_ref - damp + t.estimation.kappa_ff * T_f_hat, mp)["i_tgt"]
     V = voltage_fn()(i_c, pv)
-    q = stage_data(p, st, list(lin), m.T_tb_s, F_hat, T_ref, i_ref, V, th_c)
+    q = stage_data(p, st, list(lin), m.T_tb_s, F_hat, V, th_c, t.estimation.kappa_pred)
     v = _stage_pack(st).view(q)
     x0[5] = initial_bristle(T_f_hat, w_c, i_c, v)
-    # the RTI step
     R = rti(N, params.tuning.horizon.n_sub, Ts, settings(params.tuning, solver), st)
+    # reference feel: the frictionless reference system over the horizon from the same state
+    q_ref = stage_data(p, st, list(lin), m.T_tb_s, F_hat, V, th_c, 0.0)
+    S, i_ref = reference_trajectory(
+        R, st, mp, x0, q_ref, m.T_tb_s, mt, m.v_veh_s, T_f_hat, t.estimation.kappa_ff, r_m
+    )
+    q = ca.vertcat(q, S)
+    # the RTI step
     U = ca.vertcat(*[xc[n] for n in _u_names(N)])
     u0, U_next, ok, _, kkt = R.step(x0, U, xc.i_prev, q)
     i_map = cmd_map["i_tgt"]
@@ -539,11 +583,11 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     nxt = dict(mt.nxt)
     nxt.update({n: xa_p[i] for i, n in enumerate(xs)})
     nxt.update({n: Pu_p[i] for i, n in enumerate(ps_)})
-    nxt.update({"T_ref_prev": T_ref, "w_tw": w_tw, "i_prev": i_tgt, "n_fallback": xc.n_fallback + fb})
+    nxt.update({"w_tw": w_tw, "i_prev": i_tgt, "n_fallback": xc.n_fallback + fb})
     nxt.update({n: U_next[k] for k, n in enumerate(_u_names(N))})
     y = {
-        "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, "T_ref": T_ref, "T_f_hat": T_f_hat,
-        "F_r_hat": F_hat, "i_nmpc": u0, "i_map": i_map, "qp_ok": ok, "fallback": fb,
+        "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, "T_ref": S[0], "i_ref": i_ref,
+        "T_f_hat": T_f_hat, "F_r_hat": F_hat, "i_nmpc": u0, "i_map": i_map, "qp_ok": ok, "fallback": fb,
         "n_fallback": xc.n_fallback + fb, "kkt_primal": kkt[0], "kkt_dual": kkt[1],
     }  # fmt: skip
     core = ca.Function(
@@ -707,6 +751,7 @@ def design(
         "di_max": D._gain(lim.di_max, "A/s", "nmpc.toml limits.di_max"),
         "k_rack": D._gain(est.k_rack, "N/m", "nmpc.toml estimation.k_rack"),
         "kappa_ff": D._gain(est.kappa_ff, "1", "nmpc.toml estimation.kappa_ff"),
+        "kappa_pred": D._gain(est.kappa_pred, "1", "nmpc.toml estimation.kappa_pred"),
     }
     report = {
         "law": "nmpc", "gains": gains, "qp": {"solver": t.qp.solver, "max_iter": t.qp.max_iter},

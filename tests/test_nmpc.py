@@ -119,14 +119,15 @@ def _ipopt_u0(R, x0, U0, u_prev, q):
     U = ca.MX.sym("U", N)
     x, up, J, g = ca.MX(x0), ca.MX(u_prev), 0, []
     lbc, ubc = [], []
-    qs = ca.SX.sym("q", q.numel())
-    lbu, ubu, lb_c, ub_c = (ca.Function("bnd", [qs], [ca.SX(e)])(q) for e in R.bounds(qs))
+    qc = R.common(q)
+    qs = ca.SX.sym("q", qc.numel())
+    lbu, ubu, lb_c, ub_c = (ca.Function("bnd", [qs], [ca.SX(e)])(qc) for e in R.bounds(qs))
     for k in range(N):
-        g.append(R.constraint(x, U[k], up, q))
+        g.append(R.constraint(x, U[k], up, qc))
         lbc.append(lb_c)
         ubc.append(ub_c)
-        x = R.phi(x, U[k], q)
-        r = R.residual(x, U[k], up, q)
+        x = R.phi(x, U[k], qc)
+        r = R.stage_residual(k, x, U[k], up, q)
         J += 0.5 * ca.sumsqr(r)
         up = U[k]
     nlp = {"x": U, "f": J, "g": ca.vertcat(*g)}
@@ -194,15 +195,15 @@ def test_qp_solvers_agree_on_the_condensed_problem(run, params):
 
 
 def test_constraints_hold_on_the_full_plant_when_active(plant, params):
-    """With a current limit of 20 A and a rate limit of 4000 A/s (both active in the 3 N m Lissajous:
-    the unconstrained law asks up to ~45 A and its steps exceed 4 A per sample), the current target
+    """With a current limit of 20 A and a rate limit of 2000 A/s (both active in the 3 N m Lissajous:
+    the unconstrained law asks up to ~40 A and its steps reach about 3.5 A per sample), the current target
     stays within the limits on the full plant (to the QP's 1e-6 A tolerance) and reaches them, with
     no fallback; the lag voltage it asks, ``L omega_c (i_tgt - i_m) + R i_m + k_e omega_m``, stays
     below the available voltage."""
-    prm = _with(params, **{"limits.i_max": 20.0, "limits.di_max": 4000.0})
+    prm = _with(params, **{"limits.i_max": 20.0, "limits.di_max": 2000.0})
     ts = _lissajous(plant, NM.law(prm), 1.2)
     i = ts["ctrl.i_tgt"]
-    du = 4000.0 * 1e-3
+    du = 2000.0 * 1e-3
     assert np.max(np.abs(i)) <= 20.0 + 1e-5
     assert np.max(np.abs(i)) >= 19.9  # active
     assert np.max(np.abs(np.diff(i))) <= du + 1e-5
