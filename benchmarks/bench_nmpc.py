@@ -14,7 +14,9 @@ last current and stage data, :func:`controllers.nmpc.problem_fn`). On those prob
 4. **do-mpc** (the ``bench`` extra) with its defaults (orthogonal collocation, ipopt) on the
    same continuous prediction model, objective and constraints.
 
-Prints median, p99 and max per step and the ratios; the last line is
+At N = 20 the compiled step is also timed with each QP solver of the condensed problem (daqp,
+qrqp, osqp) on the same problems, with its failed checks and its distance to the default's
+currents. Prints median, p99 and max per step and the ratios; the last line is
 ``RESULT nmpc_median_ms_python=<..> nmpc_median_us_c=<..> speedup_vs_dompc=<..>`` for N = 20
 (``speedup_vs_dompc`` = do-mpc's median over the C step's median).
 
@@ -85,7 +87,7 @@ def bench_python(R, probs) -> np.ndarray:
     return t
 
 
-def bench_c(R, probs) -> np.ndarray:
+def replay_c(R, probs):
     """The step in C: state = the guess U, input row = (x0, u_prev, q); outputs (u0, ok)."""
     nx, N = R.nx, R.N
     U = ca.SX.sym("U", N)
@@ -94,7 +96,31 @@ def bench_c(R, probs) -> np.ndarray:
     F = ca.Function(f"bench_{R.name}_N{N}", [U, row, ca.SX.sym("pc", 0)], [U_next, ca.vertcat(u0, ok)])
     M = np.array([np.concatenate([x0, up, q]) for x0, _, up, q in probs])
     replay(F, probs[0][1], M[:2], np.zeros(0))  # compile and warm up
-    return replay(F, probs[0][1], M, np.zeros(0)).times
+    return replay(F, probs[0][1], M, np.zeros(0))
+
+
+def bench_c(R, probs) -> np.ndarray:
+    return replay_c(R, probs).times
+
+
+def bench_qp_solvers(params, probs) -> None:
+    """The compiled C step with each QP solver of the condensed problem on the same problems:
+    time per step, failed checks (each a fallback to the map) and the largest current difference
+    to the default solver's [A]. The default (``qp.solver`` in nmpc.toml) should be the fastest."""
+    st = NM.structure(tuple(NM.friction_mask(params.model)))
+    Ts, t = 1.0 / params.map.sample_rate, params.tuning
+    out = {}
+    for solver in ("daqp", "qrqp", "osqp"):
+        R = NM.rti(t.horizon.N, t.horizon.n_sub, Ts, NM.settings(t, solver), st)
+        out[solver] = replay_c(R, probs)
+    ref = out[t.qp.solver].y[:, 0]
+    print(f"QP solvers, compiled step, N = {t.horizon.N} (default {t.qp.solver}):")
+    for solver, rep in out.items():
+        Y = rep.y
+        med, p99, mx = stats(rep.times)
+        print(f"  {solver:5s} median {1e6 * med:8.1f} us   p99 {1e6 * p99:8.1f} us   max {1e6 * mx:8.1f} us"
+              f"   failed checks {int(np.sum(Y[:, 1] < 0.5))}   max |u0 - u0_default| "
+              f"{np.max(np.abs(Y[:, 0] - ref)):.2e} A")  # fmt: skip
 
 
 def ipopt_solver(R):
@@ -177,7 +203,10 @@ def bench_dompc(params, probs, N: int, every: int) -> np.ndarray | None:
     mpc.set_tvp_fun(tvp_fun)
     mpc.set_nl_cons("E_hi", model.aux["E_hi"], ub=0.0)
     mpc.set_nl_cons("E_lo", model.aux["E_lo"], ub=0.0)
-    mpc.setup()
+    with warnings.catch_warnings():
+        # do-mpc's own setup calls numpy on casadi values (casadi issue #2959); not ours to fix
+        warnings.simplefilter("ignore", FutureWarning)
+        mpc.setup()
     t = []
     for k, (x0, _U, _up, qq) in enumerate(probs[::every]):
         cur["q"] = qq
@@ -208,6 +237,8 @@ def main() -> None:
         if d is not None:
             r["do-mpc"] = d
         res[N] = r
+        if N == 20:
+            bench_qp_solvers(params, probs)
         print(f"N = {N} ({len(probs)} problems of the closed-loop run, fallbacks in the run: {fb:.0f}; "
               f"QP {params.tuning.qp.solver})")  # fmt: skip
         for k, t in r.items():

@@ -404,38 +404,33 @@ def rti(N: int, n_sub: int, Ts: float, qs: QPSettings, st: Structure) -> RTI:
 
 # ------------------------------------------------------------------------- reference
 def reference_trajectory(
-    R: RTI, st: Structure, mp: SM.StandardMapParams, x0: Any, q_ref: Any, T0: Any, mt: SM.MapTerms,
-    v_veh: Any, T_f: Any, kappa_ff: Any, r_m: Any,
+    R: RTI, st: Structure, mp: SM.StandardMapParams, x0: Any, q_ref: Any, mt: SM.MapTerms, v_veh: Any,
+    T_f: Any, kappa_ff: Any, r_m: Any,
 ) -> tuple[Any, Any]:
     """The frictionless reference system over the horizon: ``(S, i_ref_0)``.
 
     From the prediction's initial state ``x0`` (the estimated steering state and rack force),
     the design model without friction (``q_ref``: the stage data with the lumped friction off)
-    runs with the standard map in the loop, sample by sample as the ECU runs it
-    (:func:`controllers.standard_map.map_terms`): at stage 0 the map's own terms ``mt`` of this
-    sample (its lead and speed-filter states, the measured torque ``T0`` [N m]); at stage k >= 1
-    the lead of the predicted torque ``T_k = C_T x_k``, the speed filter of the predicted motor
-    speed ``r_m omega_ww,k``, the boost at ``v_veh`` [m/s]. Per stage ``S`` holds
-    ``T_ref,k+1 = C_T x_ref,k+1`` [N m] (the torque that system gives) and the current the
+    runs with the standard map in the loop, sample by sample as the ECU runs it: at stage 0 the
+    map's own terms ``mt`` of this sample; at stage k >= 1 the map's step
+    (:func:`controllers.standard_map.map_terms`) on the predicted torque ``T_k = C_T x_k`` [N m],
+    the predicted motor angle ``r_m theta_ww,k`` [rad] (the map differences it as it does the
+    sensor; stage 0's angle is the estimate's, so the first difference is the predicted motion,
+    not the sensor's offset from the estimate) and the speed ``v_veh`` [m/s]. Per stage ``S``
+    holds ``T_ref,k+1 = C_T x_ref,k+1`` [N m] (the torque that system gives) and the current the
     penalty centres on, the reference's current plus ``kappa_ff`` times the estimated column
     friction ``T_f`` [N m] (at the map's calibration). The reference shares the prediction's
     rack force and mechanics, so an error of the estimated rack force moves both alike.
     """
-    Ts = 1.0 / mp.sample_rate
-    b0, b1, a1 = SM.lead_coefficients(mp.lead, Ts)
-    l_w = SM.first_order_gain(mp.damping.f_lp, Ts)
-    x, T_prev, T_l, w_f = x0, T0, mt.T_lead, mt.omega_m
+    x, xm = x0, {**mt.nxt, "theta_m_prev": r_m * x0[2]}
     T_col = mt.T_boost + mt.T_damp
     S, i_first = [], None
     for k in range(R.N):
         if k > 0:
-            T_k = torque(st, x, q_ref)
-            T_l = b0 * T_k + b1 * T_prev - a1 * T_l
-            w_f = w_f + l_w * (r_m * x[3] - w_f)
-            T_prev = T_k
-            T_col = SM.boost(T_l, v_veh, mp.boost) - mp.damping.K_d * w_f / mp.n_w
-        i_k = SM.command(T_col, mp)["i_tgt"]
-        x = R.phi(x, i_k, q_ref)
+            sensed = Vars({"T_tb_s": torque(st, x, q_ref), "theta_m_s": r_m * x[2], "v_veh_s": v_veh})
+            terms = SM.map_terms(Vars(xm), sensed, mp)
+            T_col, xm = terms.T_boost + terms.T_damp, terms.nxt
+        x = R.phi(x, SM.command(T_col, mp)["i_tgt"], q_ref)
         i_c = SM.command(T_col + kappa_ff * T_f, mp)["i_tgt"]
         S += [torque(st, x, q_ref), i_c]
         i_first = i_c if i_first is None else i_first
@@ -567,9 +562,7 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     R = rti(N, params.tuning.horizon.n_sub, Ts, settings(params.tuning, solver), st)
     # reference feel: the frictionless reference system over the horizon from the same state
     q_ref = stage_data(p, st, list(lin), m.T_tb_s, F_hat, V, th_c, 0.0)
-    S, i_ref = reference_trajectory(
-        R, st, mp, x0, q_ref, m.T_tb_s, mt, m.v_veh_s, T_f_hat, t.estimation.kappa_ff, r_m
-    )
+    S, i_ref = reference_trajectory(R, st, mp, x0, q_ref, mt, m.v_veh_s, T_f_hat, t.estimation.kappa_ff, r_m)
     q = ca.vertcat(q, S)
     # the RTI step
     U = ca.vertcat(*[xc[n] for n in _u_names(N)])

@@ -40,7 +40,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     st.set_defaults(func=cmd_study)
 
-    dm = sub.add_parser("demo", help="a short comparison: the map, the EKF law and no friction")
+    dm = sub.add_parser("demo", help="a short comparison: the map, the NMPC law and no friction")
     dm.add_argument("--out", default="out/demo", help="output folder")
     dm.set_defaults(func=cmd_demo)
 
@@ -148,10 +148,10 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 # The short comparison of the demo: the map, the law that removed most friction-caused
-# hysteresis in the full comparison (the EKF, 90 % at 1 Hz), and the frictionless reference,
-# at the table's frequencies only and without the weave.
+# hysteresis in the full comparison (the NMPC, 100 % at 1 Hz; the EKF 90 %), and the
+# frictionless reference, at the table's frequencies only and without the weave.
 DEMO_COMPARE = {
-    "laws": ["ekf"],
+    "laws": ["nmpc"],
     "weave": "no",
     "lissajous.frequencies": [1.0],
     "inverse.frequencies": [10.0],
@@ -167,7 +167,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     page = write_index(out, written, seconds=time.perf_counter() - t0)
     table = written[0].folder / "compare.md"
     print(
-        f"demo finished in {time.perf_counter() - t0:.0f} s: map, EKF compensation, frictionless reference"
+        f"demo finished in {time.perf_counter() - t0:.0f} s: map, NMPC compensation, frictionless reference"
     )
     print(f"table: {table}")
     print(f"figures and data: {written[0].folder}/ (index: {page})")

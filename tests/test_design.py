@@ -1,4 +1,4 @@
-"""The designed laws on the full plant: what issue 9 asks of them, measured as ``compare`` does.
+"""The designed laws on the full plant: what issues 9 and 10 ask of them, measured as ``compare`` does.
 
 Each law is designed by :func:`controllers.design.design` for the parameter set with the
 comparison's nominal sensor noise, then run through the comparison's own tests
@@ -33,7 +33,7 @@ def scenario():
 @pytest.fixture(scope="module")
 def nominal(scenario):
     p = C.with_noise(load_params(), scenario.sensors)
-    return p, C.designs(p, ("map", "lugre", "ekf"), D.load_options(), False)
+    return p, C.designs(p, ("map", "lugre", "ekf", "nmpc"), D.load_options(), False)
 
 
 def _removed(p, law, map_law, sc) -> float:
@@ -52,6 +52,44 @@ def test_lugre_removes_60_percent_without_limit_cycle(nominal, scenario):
     ho = T.hands_off(p, des["lugre"].law, sc.hands_off, load, sc.limit_cycle, sc.integration)
     rh = T.ramp_hold(p, des["lugre"].law, sc.ramp_hold, sc.hold_load, sc.limit_cycle, sc.integration)
     assert not ho["limit_cycle"] and not rh["limit_cycle"]
+
+
+def test_nmpc_removes_80_percent_and_more_than_the_ekf_without_limit_cycle_or_fallback(nominal, scenario):
+    """Issue 10 on the default set: the NMPC removes >= 80 % of the friction-caused torque
+    hysteresis at 1 Hz and at least as much as the best law of issue 9 (the EKF, 90 % in
+    ``compare``), its linearised margins are met, neither the hands-off return nor the hold
+    cycles, no run leaves the envelope (current limit, rack travel) and no sample falls back to
+    the map. Measured: 100 %."""
+    from studies import runner
+
+    p, des = nominal
+    sc = scenario
+    nm = des["nmpc"].law
+    assert des["nmpc"].report["margins"]["pass"]
+    runner.FALLBACKS.clear()
+    r_nmpc = _removed(p, nm, des["map"].law, sc)
+    assert r_nmpc >= 0.80
+    assert r_nmpc >= _removed(p, des["ekf"].law, des["map"].law, sc)
+    load = sc.lissajous.load
+    ho = T.hands_off(p, nm, sc.hands_off, load, sc.limit_cycle, sc.integration)
+    rh = T.ramp_hold(p, nm, sc.ramp_hold, sc.hold_load, sc.limit_cycle, sc.integration)
+    assert not ho["limit_cycle"] and not rh["limit_cycle"]
+    assert C.lissajous(p, nm, sc, F_TABLE)["envelope_inside"]
+    # only the NMPC's runs carry a fallback count: Lissajous, hands-off, hold, Lissajous again
+    assert runner.FALLBACKS == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_nmpc_stays_stable_at_30_percent_friction_mismatch_and_tenfold_noise(nominal, scenario):
+    """Issue 10: the NMPC designed for the nominal set, on the plant with every friction x0.7 and
+    x1.3 and with tenfold sensor noise (the comparison's robustness sweep: Lissajous, hands-off,
+    hold through centre), has every run finite and inside the envelope and none cycles (at x0.7
+    the LuGre and EKF laws do cycle, so the check can fail)."""
+    p, des = nominal
+    sub = {n: des[n] for n in ("map", "nmpc")}
+    rows, _ = C.robustness(p, sub, scenario, D.load_options(), 1, False)
+    mine = [r for r in rows if r["law"] == "nmpc"]
+    assert {r["case"] for r in mine} == {"friction x0.7", "friction x1.3", "noise x10"}
+    assert all(r["stable"] and not r["limit_cycle"] for r in mine), mine
 
 
 def _raised(scenario, k: float):
