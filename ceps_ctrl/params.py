@@ -89,7 +89,8 @@ class Spec:
             or (self.le is not None and not v <= self.le)
         )
         if bad:
-            return f"{v:g} {self.unit} is out of range: allowed {self.range_text()} {self.unit}"
+            u = "" if self.unit == "1" else f" {self.unit}"  # a pure number carries no unit text
+            return f"{v:g}{u} is out of range: allowed {self.range_text()}{u}"
         return None
 
     def plausible(self, v: float) -> bool:

@@ -274,7 +274,7 @@ def test_bad_decimate_is_refused(setup, tmp_path):
     sc, plant, ctrl = setup
     with pytest.raises(SimulationError, match=r"decimate 0: allowed an integer >= 1"):
         simulate(plant, ctrl, 0.1, S.profiles(sc), options=SimOptions(decimate=0))
-    with pytest.raises(ParameterError, match=r"output\.decimate: 0 1 is out of range: allowed >= 1"):
+    with pytest.raises(ParameterError, match=r"output\.decimate: 0 is out of range: allowed >= 1"):
         S.load(_scenario(tmp_path, ("decimate = 1", "decimate = 0")))
 
 

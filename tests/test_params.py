@@ -672,7 +672,7 @@ def test_cli_check_impossible_value_is_an_error(tmp_path: Path, capsys: pytest.C
 def test_validate_does_not_run_on_failed_fields(default_tree: dict[str, Any], contact: str) -> None:
     """mu_ba = 0 is one range error; no cross-field rule divides by it (it raised ZeroDivisionError)."""
     problems = _problems(_tree(default_tree, **{f"{contact}.mu_ba": 0.0}))
-    assert problems == [f"{contact}.mu_ba: 0 1 is out of range: allowed > 0 1"]
+    assert problems == [f"{contact}.mu_ba: 0 is out of range: allowed > 0"]
 
 
 def test_failed_child_rule_skips_the_parent_rule(default_tree: dict[str, Any]) -> None:
