@@ -821,11 +821,14 @@ def _data(d: FrictionData) -> dict[str, Any]:
     }
 
 
-def design_nmpc(p: CepsParams, opts: DesignOptions, base: SM.StandardMapParams | None = None) -> Design:
-    """The NMPC (:func:`controllers.nmpc.design`, tuning from ``controllers/params/nmpc.toml``)."""
+def design_nmpc(
+    p: CepsParams, opts: DesignOptions, base: SM.StandardMapParams | None = None, tuning: Any = None
+) -> Design:
+    """The NMPC (:func:`controllers.nmpc.design`; ``tuning`` by default from
+    ``controllers/params/nmpc.toml``)."""
     from controllers import nmpc as NM
 
-    return NM.design(p, opts, base)
+    return NM.design(p, opts, base, tuning)
 
 
 LAWS: dict[str, Callable[..., Design]] = {
@@ -848,12 +851,20 @@ def _law_inputs(name: str) -> tuple[str, ...]:
 
 
 def design(
-    name: str, p: CepsParams, opts: DesignOptions | None = None, base: SM.StandardMapParams | None = None
+    name: str,
+    p: CepsParams,
+    opts: DesignOptions | None = None,
+    base: SM.StandardMapParams | None = None,
+    tuning: Any = None,
 ) -> Design:
-    """Design law ``name`` for plant ``p`` (module docstring); an unknown name lists the known ones."""
+    """Design law ``name`` for plant ``p`` (module docstring); an unknown name lists the known ones.
+    ``tuning``: the NMPC's (``controllers.nmpc.NMPCTuning``; the shipped ``nmpc.toml`` when None)."""
     if name not in LAWS:
         raise CepsError(f"unknown law {name!r}; known laws: {', '.join(LAWS)}")
+    if tuning is not None and name != "nmpc":
+        raise CepsError(f"design {name}: a tuning is the nmpc law's; {name} takes DesignOptions only")
     require(p, name, _law_inputs(name))
-    d = LAWS[name](p, opts or load_options(), base)
+    extra = {"tuning": tuning} if tuning is not None else {}
+    d = LAWS[name](p, opts or load_options(), base, **extra)
     require(p, name, d.law.model.input_names)
     return d

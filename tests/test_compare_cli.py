@@ -39,6 +39,45 @@ def test_design_reports_missed_margins_and_exits_1(tmp_path, capsys):
     assert laws.load("map", out / "map.toml").params == SM.load_params()  # the map is the shipped one
 
 
+def _nmpc_tuning(tmp_path, section: str, key: str, value: object):
+    from controllers import nmpc as NM
+
+    tree = P.read_toml(NM.default_tuning_path())
+    tree[section][key] = value
+    path = tmp_path / "nmpc-tuning.toml"
+    path.write_text(_toml(tree))
+    return path
+
+
+def _toml(tree: dict) -> str:
+    lines = []
+    for sec, body in tree.items():
+        lines.append(f"[{sec}]")
+        for k, v in body.items():
+            lines.append(f"{k} = {json.dumps(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def test_design_nmpc_refuses_an_infeasible_or_malformed_tuning_naming_the_key(tmp_path, capsys):
+    """``design nmpc --tuning``: a horizon of 0 and a weight of the wrong sign are refused by key
+    (exit 2) before any design work; a current limit of 2 A, below the map's current at rest at
+    the largest design torque, is refused at design time naming ``limits.i_max``; a tuning for a
+    law that is not the NMPC is refused."""
+    mp = SM.load_params()
+    T_max = max(D.load_options().points.T_tb)
+    assert float(SM.command(SM.boost(T_max, 0.0, mp.boost), mp)["i_tgt"]) > 2.0  # so 2 A is infeasible
+    out = tmp_path / "d"
+    bad = (("horizon", "N", 0), ("weights", "w_T", "-1 1/(N*m)^2"), ("limits", "i_max", "2 A"))
+    for sec, key, val in bad:
+        path = _nmpc_tuning(tmp_path, sec, key, val)
+        assert main(["design", "nmpc", "--tuning", str(path), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"{sec}.{key}" in err, err
+        assert not (out / "nmpc.toml").exists()
+    assert main(["design", "lugre", "--tuning", str(path), "--out", str(out)]) == 2
+    assert "--tuning is the nmpc law's" in capsys.readouterr().err
+
+
 def test_compare_static_on_one_frequency(tmp_path, capsys):
     """A reduced comparison (the static law, one Lissajous frequency, no weave): the table has the
     map, the law and the frictionless reference; the map removes nothing by definition, the

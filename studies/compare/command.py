@@ -32,6 +32,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     ds.add_argument("--out", required=True, help="output folder")
     ds.add_argument("--params", help="plant parameter file (default: shipped)")
     ds.add_argument("--options", help="design options file (default: shipped controllers/params/design.toml)")
+    ds.add_argument(
+        "--tuning",
+        help="nmpc only: horizon, weights, limits, QP (default: shipped controllers/params/nmpc.toml)",
+    )
     ds.set_defaults(func=cmd_design)
 
     cp = sub.add_parser(
@@ -161,14 +165,25 @@ def cmd_design(args: argparse.Namespace) -> int:
 
     if args.law not in D.LAWS:
         raise CepsError(f"unknown law {args.law!r}; known laws: {', '.join(D.LAWS)}")
+    if args.tuning and args.law != "nmpc":
+        raise CepsError(f"--tuning is the nmpc law's; law {args.law} takes its design options from --options")
     p, src = _plant_params(args.params)
     opts = D.load_options(args.options)
+    tuning = None
+    if args.tuning:
+        from controllers import nmpc as NM
+
+        tuning = NM.load_tuning(args.tuning)
     out = Path(args.out)
     check_output_dir(out, "--out")
     t0 = time.perf_counter()
     print(f"designing {args.law} for {src} ...", file=sys.stderr, flush=True)
-    d = D.design(args.law, p, opts)
+    d = D.design(args.law, p, opts, tuning=tuning)
     report = {**d.report, "parameter_set": src, "options": str(args.options or D.default_options_path())}
+    if args.law == "nmpc":
+        from controllers import nmpc as NM
+
+        report["tuning"] = str(args.tuning or NM.default_tuning_path())
     files = {
         out / f"{args.law}.toml": P.dump_toml(
             d.params, f"law {args.law}, designed by ceps-ctrl design for {src} (report: {args.law}-design.md)"
