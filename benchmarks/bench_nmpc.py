@@ -14,7 +14,8 @@ last current and stage data, :func:`controllers.nmpc.problem_fn`). On those prob
 4. **do-mpc** (the ``bench`` extra) with its defaults (orthogonal collocation, ipopt) on the
    same continuous prediction model, objective and constraints.
 
-At N = 20 the compiled step is also timed with each QP solver of the condensed problem (daqp,
+At N = 20 a 10 s closed-loop run with the NMPC on the full plant is timed (wall), and the
+compiled step is also timed with each QP solver of the condensed problem (daqp,
 qrqp, osqp) on the same problems, with its failed checks and its distance to the default's
 currents. Prints median, p99 and max per step and the ratios; the last line is
 ``RESULT nmpc_median_ms_python=<..> nmpc_median_us_c=<..> speedup_vs_dompc=<..>`` for N = 20
@@ -76,6 +77,21 @@ def problems(plant, params, samples: int):
         out.append([np.array(v).ravel() for v in prob(xv, M[:, k], law.pc)])
         xv = np.array(m.F(xv, M[:, k], law.pc)[0]).ravel()
     return out, float(ts["ctrl.n_fallback"][-1])
+
+
+def wall_10s(plant, params, repeat: int = 3) -> float:
+    """Best wall time [s] of a 10 s closed-loop run (the recorded run's input) with the NMPC in the
+    compiled loop, after one run that compiles it."""
+    law = NM.law(params)
+    pp = P.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
+    prof = lambda t: {"T_drv": 3 * np.sin(2 * math.pi * t), "F_ld": 0 * t, "v_veh": 0 * t}  # noqa: E731
+    simulate(pp, law, 0.01, prof)
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        simulate(pp, law, 10.0, prof)
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def bench_python(R, probs) -> np.ndarray:
@@ -239,6 +255,8 @@ def main() -> None:
         res[N] = r
         if N == 20:
             bench_qp_solvers(params, probs)
+            wall = wall_10s(plant, params)
+            print(f"10 s closed-loop run, NMPC N = 20, full plant: {wall:.2f} s wall (best of 3)")
         print(f"N = {N} ({len(probs)} problems of the closed-loop run, fallbacks in the run: {fb:.0f}; "
               f"QP {params.tuning.qp.solver})")  # fmt: skip
         for k, t in r.items():
