@@ -21,7 +21,8 @@ currents. Prints median, p99 and max per step and the ratios; the last line is
 ``RESULT nmpc_median_ms_python=<..> nmpc_median_us_c=<..> speedup_vs_dompc=<..>`` for N = 20
 (``speedup_vs_dompc`` = do-mpc's median over the C step's median).
 
-Run: ``python benchmarks/bench_nmpc.py [--samples K]``.
+Run: ``python benchmarks/bench_nmpc.py [--samples K] [--every K] [--repeat K]``; the Python and C timings
+keep the pass with the lowest median of ``--repeat`` (default 3): the shared machine only adds noise.
 """
 
 from __future__ import annotations
@@ -94,17 +95,22 @@ def wall_10s(plant, params, repeat: int = 3) -> float:
     return best
 
 
-def bench_python(R, probs) -> np.ndarray:
-    t = np.empty(len(probs))
-    for k, (x0, U, up, q) in enumerate(probs):
-        t0 = time.perf_counter()
-        R.step(x0, U, up, q)
-        t[k] = time.perf_counter() - t0
-    return t
+def bench_python(R, probs, repeat: int) -> np.ndarray:
+    """Per-call times [s] of the step from Python; of ``repeat`` passes the lowest median."""
+    runs = []
+    for _ in range(repeat):
+        t = np.empty(len(probs))
+        for k, (x0, U, up, q) in enumerate(probs):
+            t0 = time.perf_counter()
+            R.step(x0, U, up, q)
+            t[k] = time.perf_counter() - t0
+        runs.append(t)
+    return min(runs, key=lambda t: float(np.median(t)))
 
 
-def replay_c(R, probs):
-    """The step in C: state = the guess U, input row = (x0, u_prev, q); outputs (u0, ok)."""
+def replay_c(R, probs, repeat: int = 1):
+    """The step in C: state = the guess U, input row = (x0, u_prev, q); outputs (u0, ok). Of
+    ``repeat`` replays the one with the lowest median (the shared machine's noise only adds)."""
     nx, N = R.nx, R.N
     U = ca.SX.sym("U", N)
     row = ca.SX.sym("row", nx + 1 + R.nq)
@@ -112,14 +118,15 @@ def replay_c(R, probs):
     F = ca.Function(f"bench_{R.name}_N{N}", [U, row, ca.SX.sym("pc", 0)], [U_next, ca.vertcat(u0, ok)])
     M = np.array([np.concatenate([x0, up, q]) for x0, _, up, q in probs])
     replay(F, probs[0][1], M[:2], np.zeros(0))  # compile and warm up
-    return replay(F, probs[0][1], M, np.zeros(0))
+    runs = [replay(F, probs[0][1], M, np.zeros(0)) for _ in range(repeat)]
+    return min(runs, key=lambda r: float(np.median(r.times)))
 
 
-def bench_c(R, probs) -> np.ndarray:
-    return replay_c(R, probs).times
+def bench_c(R, probs, repeat: int) -> np.ndarray:
+    return replay_c(R, probs, repeat).times
 
 
-def bench_qp_solvers(params, probs) -> None:
+def bench_qp_solvers(params, probs, repeat: int) -> None:
     """The compiled C step with each QP solver of the condensed problem on the same problems:
     time per step, failed checks (each a fallback to the map) and the largest current difference
     to the default solver's [A]. The default (``qp.solver`` in nmpc.toml) should be the fastest."""
@@ -128,7 +135,7 @@ def bench_qp_solvers(params, probs) -> None:
     out = {}
     for solver in ("daqp", "qrqp", "osqp"):
         R = NM.rti(t.horizon.N, t.horizon.n_sub, Ts, NM.settings(t, solver), st)
-        out[solver] = replay_c(R, probs)
+        out[solver] = replay_c(R, probs, repeat)
     ref = out[t.qp.solver].y[:, 0]
     print(f"QP solvers, compiled step, N = {t.horizon.N} (default {t.qp.solver}):")
     for solver, rep in out.items():
@@ -239,6 +246,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=1500, help="ECU samples of the recorded run")
     ap.add_argument("--every", type=int, default=25, help="ipopt and do-mpc on every k-th problem")
+    ap.add_argument("--repeat", type=int, default=3, help="passes of the Python and C timings")
     a = ap.parse_args()
     res = {}
     for N in HORIZONS:
@@ -247,14 +255,14 @@ def main() -> None:
         st = NM.structure(tuple(NM.friction_mask(params.model)))
         Ts = 1.0 / params.map.sample_rate
         R = NM.rti(N, params.tuning.horizon.n_sub, Ts, NM.settings(params.tuning), st)
-        r = {"python": bench_python(R, probs), "c": bench_c(R, probs)}
+        r = {"python": bench_python(R, probs, a.repeat), "c": bench_c(R, probs, a.repeat)}
         r["ipopt"] = bench_ipopt(R, probs, a.every)
         d = bench_dompc(params, probs, N, a.every)
         if d is not None:
             r["do-mpc"] = d
         res[N] = r
         if N == 20:
-            bench_qp_solvers(params, probs)
+            bench_qp_solvers(params, probs, a.repeat)
             wall = wall_10s(plant, params)
             print(f"10 s closed-loop run, NMPC N = 20, full plant: {wall:.2f} s wall (best of 3)")
         print(f"N = {N} ({len(probs)} problems of the closed-loop run, fallbacks in the run: {fb:.0f}; "
