@@ -1,17 +1,20 @@
 """Speed-up of a sweep on 2 local workers and on a Dask LocalCluster of 2 workers (issue 11).
 
 The same 16-point sweep (Latin hypercube, seed 1, over the worm-mesh Coulomb coefficient
-and the yoke preload) runs three times through :func:`studies.sweep.run_sweep`, each into
-a fresh folder: in this process (1 worker), on 2 local worker processes, and on a Dask
+and the yoke preload) runs four times through :func:`studies.sweep.run_sweep`, each into
+a fresh folder: in this process (1 worker), on 2 local worker processes, and twice on a Dask
 ``LocalCluster`` of 2 single-threaded worker processes. Every point runs the Lissajous and
 inverse-input studies at their shipped scenarios (6 + 17 closed-loop runs). The compiled
 closed loops are built once before the timing (once per machine: the disk cache). The
-local run's time includes starting its workers (forked on Linux with the models loaded);
-the Dask run is timed on the running cluster, as a sweep sent to an existing cluster
-(``--dask ADDRESS``), including loading the models on its workers; the cluster's start is
-printed apart (its workers' profiler off, as ``--dask local`` starts them). The three runs
-must give the same numbers. Machine load from other processes enters every ratio: the
-2-worker goal (1.7) needs two free cores, and the load average is printed.
+local run's time includes starting its workers (forked on Linux with the models loaded).
+Dask runs twice on the running cluster, as sweeps sent to an existing cluster (``--dask
+ADDRESS``): first on fresh workers, which load the models (spawned processes do not inherit
+them), then the same sweep again into another folder on those warm workers, as every later
+sweep on a cluster in use runs. The RESULT's Dask figure is the warm one, the counterpart of the
+forked local workers; both are printed, and the cluster's start apart (its workers' profiler
+off, as ``--dask local`` starts them). All runs must give the same numbers. Machine load from
+other processes enters every ratio: the 2-worker goal (1.7) needs two free cores, and the load
+average is printed.
 
     .venv/bin/python benchmarks/bench_sweep.py [--points 16]
 
@@ -69,7 +72,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         t1, r1 = timed("1 worker", pts, ev, Path(tmp) / "w1", workers=1)
         t2, r2 = timed("2 workers", pts, ev, Path(tmp) / "w2", workers=2)
-        td, rd = math.nan, r1
+        td, td_cold, rd = math.nan, math.nan, r1
         if has_dask:
             import logging
 
@@ -81,7 +84,9 @@ def main() -> None:
                     LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                  silence_logs=logging.ERROR) as cluster:  # fmt: skip
                 t_start = time.perf_counter() - t0
-                td, rd = timed("dask 2", pts, ev, Path(tmp) / "dask", dask=cluster.scheduler_address)
+                addr = cluster.scheduler_address
+                td_cold, _ = timed("dask 2 fresh", pts, ev, Path(tmp) / "dask0", dask=addr)
+                td, rd = timed("dask 2", pts, ev, Path(tmp) / "dask", dask=addr)
     keys = [k for k in r1[0] if k.startswith(("lissajous.", "inverse-input."))]
     dev = max(
         abs(a[k] - b[k]) / max(abs(a[k]), 1e-300)
@@ -95,9 +100,10 @@ def main() -> None:
     print(f"  2 local worker processes     {t2:7.1f} s   speed-up {t1 / t2:.2f}")
     if has_dask:
         print(
-            f"  Dask LocalCluster, 2 workers {td:7.1f} s   speed-up {t1 / td:.2f} "
-            f"(its start, {t_start:.1f} s, apart)"
+            f"  Dask LocalCluster, 2 workers {td_cold:7.1f} s   speed-up {t1 / td_cold:.2f} "
+            f"(fresh workers, loading the models; the cluster's start, {t_start:.1f} s, apart)"
         )
+        print(f"  the same, warm workers       {td:7.1f} s   speed-up {t1 / td:.2f}")
     else:
         print("  Dask LocalCluster: dask.distributed not installed (pip install 'ceps-ctrl[sweep]')")
     print(f"  largest relative difference of a metric between the runs: {dev:.1e}")
