@@ -148,7 +148,7 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 # The short comparison of the demo: the map, the law that removed most friction-caused
-# hysteresis in the full comparison (the NMPC, 100 % at 1 Hz; the EKF 90 %), and the
+# hysteresis in the full comparison (the NMPC, 105 % at 1 Hz; the EKF 90 %), and the
 # frictionless reference, at the table's frequencies only and without the weave.
 DEMO_COMPARE = {
     "laws": ["nmpc"],

@@ -59,7 +59,7 @@ def test_nmpc_removes_80_percent_and_more_than_the_ekf_without_limit_cycle_or_fa
     hysteresis at 1 Hz and at least as much as the best law of issue 9 (the EKF, 90 % in
     ``compare``), its linearised margins are met, neither the hands-off return nor the hold
     cycles, no run leaves the envelope (current limit, rack travel) and no sample falls back to
-    the map. Measured: 100 %."""
+    the map. Measured: 105 % (hysteresis slightly below the frictionless reference)."""
     from studies import runner
 
     p, des = nominal
