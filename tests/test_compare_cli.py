@@ -62,7 +62,7 @@ def test_design_nmpc_refuses_an_infeasible_or_malformed_tuning_naming_the_key(tm
     """``design nmpc --tuning``: a horizon of 0 and a weight of the wrong sign are refused by key
     (exit 2) before any design work; a current limit of 2 A, below the map's current at rest at
     the largest design torque, is refused at design time naming ``limits.i_max``; a tuning for a
-    law that is not the NMPC is refused."""
+    law that is not the NMPC is refused; a valid tuning file is the one the design uses."""
     mp = SM.load_params()
     T_max = max(D.load_options().points.T_tb)
     assert float(SM.command(SM.boost(T_max, 0.0, mp.boost), mp)["i_tgt"]) > 2.0  # so 2 A is infeasible
@@ -76,6 +76,12 @@ def test_design_nmpc_refuses_an_infeasible_or_malformed_tuning_naming_the_key(tm
         assert not (out / "nmpc.toml").exists()
     assert main(["design", "lugre", "--tuning", str(path), "--out", str(out)]) == 2
     assert "--tuning is the nmpc law's" in capsys.readouterr().err
+    # a valid tuning is the one designed with: its horizon reaches the report and the law's TOML
+    good = _nmpc_tuning(tmp_path, "horizon", "N", 10)
+    assert main(["design", "nmpc", "--tuning", str(good), "--out", str(out)]) in (0, 1)
+    rep = json.loads((out / "nmpc-design.json").read_text())
+    assert rep["gains"]["N"]["value"] == 10 and rep["tuning"] == str(good)
+    assert laws.load("nmpc", out / "nmpc.toml").params.tuning.horizon.N == 10
 
 
 def test_compare_static_on_one_frequency(tmp_path, capsys):
