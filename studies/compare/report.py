@@ -35,8 +35,11 @@ COLUMNS = (
     ("solve_max", "solve time max", "us", 1e6, "{:.1f}"),
     ("fallbacks", "fallbacks to the map (all tests)", "", 1.0, "{:.0f}"),
     ("energy", "battery energy per period", "J", 1.0, "{:.1f}"),
-    ("weave_torque_hysteresis", "weave torque hysteresis", "deg", 1.0, "{:.2f}"),
-    ("weave_torque_deadband", "weave torque deadband", "N*m", 1.0, "{:.2f}"),
+    # weave (studies.vehicle.weave, SI): ISO 13674-1's names with what each width is taken on
+    ("weave_torque_at_0g", "weave torque at 0 g (half the loop width)", "N*m", 1.0, "{:.2f}"),
+    ("weave_torque_deadband", "weave torque deadband (torque width at 0 deg)", "N*m", 1.0, "{:.2f}"),
+    ("weave_torque_hysteresis", "weave torque hysteresis (angle width at 0 N m)", "deg", 180 / math.pi,
+     "{:.1f}"),  # fmt: skip
     ("pm_min", "phase margin (worst design point)", "deg", 1.0, "{:.1f}"),
     ("gm_min", "gain margin (worst design point)", "dB", 1.0, "{:.1f}"),
     ("stable_runs", "all runs finite, in the envelope", "", 1.0, "{}"),
@@ -229,17 +232,24 @@ def figures(res: StudyResult, g: dict, sc: Any, rows: list[str]) -> None:
 
     # weave
     if any(key[1] == "weave" for key in g):
-        fig, ax = plt.subplots(figsize=(7.5, 5))
+        fig, (ax, aw) = plt.subplots(1, 2, figsize=(12, 5), sharey=True)
         for row in rows:
             for _, r in g.get((row, "weave"), []):
                 if r["ok"]:
                     w = r["window"]
                     ax.plot(w["a_y"] / 9.80665, w["T"], label=row, **style(row))
+                    aw.plot(np.degrees(w["theta"]), w["T"], label=row, **style(row))
         ax.set_xlabel("lateral acceleration [g]")
         ax.set_ylabel("steering-wheel torque [N m]")
-        ax.set_title("On-centre weave (ISO 13674-1, 100 km/h, 0.2 Hz, 0.2 g) per assist law")
-        ax.grid(True, alpha=0.3)
+        ax.set_title("torque vs lateral acceleration (torque at 0 g)")
+        aw.set_xlabel("steering-wheel angle [deg]")
+        aw.set_title("torque vs angle (deadband: torque width at 0 deg)")
+        for a in (ax, aw):
+            a.grid(True, alpha=0.3)
+            a.axvline(0.0, color="0.6", lw=0.8)
         ax.legend(fontsize=7)
+        fig.suptitle("On-centre weave (ISO 13674-1, 100 km/h, 0.2 Hz, 0.2 g) per assist law")
+        fig.tight_layout()
         res.figures["weave"] = fig
 
 
