@@ -39,7 +39,6 @@ from ceps_ctrl import params as P
 from ceps_ctrl.replay import replay
 from controllers import design as D
 from controllers import nmpc as NM
-from controllers import standard_map as SM
 from plant.ceps import load_params
 from studies.compare.compare import STUDY, with_noise
 from studies.runner import simulate
@@ -54,13 +53,8 @@ def stats(t: np.ndarray) -> tuple[float, float, float]:
 
 def build(N: int):
     plant = with_noise(load_params(), STUDY.scenario({}).sensors)
-    opts = D.load_options()
-    mp = SM.load_params()
-    friction, _ = D.column_friction(plant, opts.friction_fit)
-    pre = D.presliding(plant, friction, opts.lugre.zeta)
-    model = P.replace(plant, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0})
     tun = P.replace(NM.load_tuning(), **{"horizon.N": N})
-    params = NM.NMPCParams(mp, model, D.ekf_noise(plant, mp, opts.ekf), friction, pre, tun)
+    params, _ = NM.design_params(plant, D.load_options(), tuning=tun)
     return plant, params
 
 

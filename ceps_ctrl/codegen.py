@@ -159,8 +159,8 @@ _QP_FUNCTION = re.compile(
 )
 
 
-def tolerate_qp_failures(source: str) -> tuple[str, int]:
-    """``source`` with every call of a QP solver's function made non-fatal; the number of call sites.
+def tolerate_qp_failures(source: str) -> str:
+    """``source`` with every call of a QP solver's function made non-fatal.
 
     CasADi's generated code returns an error from every function enclosing a QP call whose solver
     reports failure (infeasible, iteration budget), leaving the enclosing function's outputs
@@ -168,18 +168,15 @@ def tolerate_qp_failures(source: str) -> tuple[str, int]:
     QP solution themselves (:class:`ceps_ctrl.rti.RTI`: finite, feasible, stationary, else a
     fallback) need the failed solve as data: the solver's outputs are used and the check decides.
     """
-    names = set(_QP_FUNCTION.findall(source))
-    count = 0
-    for name in names:
+    for name in set(_QP_FUNCTION.findall(source)):
         pat = re.compile(
             rf"(flag = {name}\([^;]*\);\n\s*{name}_release\(mid\);\n\s*)if \(flag\) return 1;"
         )
-        source, k = pat.subn(r"\1(void)flag; /* QP failure: the caller checks the solution */", source)
+        source = pat.sub(r"\1(void)flag; /* QP failure: the caller checks the solution */", source)
         # a solver without memory (qrqp) is called in the condition itself
         call = rf"if \(({name}\([^;]*\))\) return 1;"
-        source, j = re.subn(call, r"(void)\1; /* QP failure: checked */", source)
-        count += k + j
-    return source, count
+        source = re.sub(call, r"(void)\1; /* QP failure: checked */", source)
+    return source
 
 
 def _build(
@@ -208,7 +205,7 @@ def _build(
             print(f"compiling {stem} (once; cached in {folder}) ...", file=sys.stderr, flush=True)
         out = Path(tmp) / f"{stem}.so"
         gen_c = Path(tmp) / f"{stem}_gen.c"
-        text, _ = tolerate_qp_failures(gen_c.read_text())
+        text = tolerate_qp_failures(gen_c.read_text())
         gen_c.write_text(text)
         sources = [str(gen_c), *map(str, extra_sources)]
         libs = solver_libraries(text)

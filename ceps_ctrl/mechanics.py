@@ -619,7 +619,8 @@ class Assembly:
         for e, a, b in edges:
             # summed in the group's order, not the set's: the graph (and its rounding) must not
             # depend on Python's string hashing, or every process builds and compiles another
-            side = [k for k in members if k in self._side(ref, e, a)]
+            reach = self._side(ref, e, a)
+            side = [k for k in members if k in reach]
             # the force the element applies at a: what the side needs beyond its external forces
             f_a = sum(r[k] * (self._body[k].inertia(p) * r[k] * acc0 - E[k]) for k in side) / r[a]
             out = e.rigid(self._port_flanges(e, fl), x, u, p, f_a)

@@ -20,7 +20,7 @@ from ceps_ctrl.codegen import compiled_with_driver
 from ceps_ctrl.errors import CepsError
 
 _DRIVER = Path(__file__).with_name("replay_driver.c")
-_LIBS: dict[str, ctypes.CDLL] = {}
+_LIBS: dict[ca.Function, ctypes.CDLL] = {}
 
 
 @dataclass(frozen=True)
@@ -38,15 +38,15 @@ class Replay:
 
 
 def _lib(F: ca.Function) -> ctypes.CDLL:
-    so = compiled_with_driver({"RP_F": F}, _DRIVER, f"rp_{F.name()}", verbose=False)
-    key = str(so)
-    if key not in _LIBS:
-        lib = ctypes.CDLL(key)
+    # keyed on the Function: a repeated replay of the same step neither re-serialises nor re-hashes it
+    if F not in _LIBS:
+        so = compiled_with_driver({"RP_F": F}, _DRIVER, f"rp_{F.name()}", verbose=False)
+        lib = ctypes.CDLL(str(so))
         dbl = ctypes.POINTER(ctypes.c_double)
         lib.rp_run.restype = ctypes.c_int
         lib.rp_run.argtypes = [ctypes.c_int] * 4 + [dbl] * 5
-        _LIBS[key] = lib
-    return _LIBS[key]
+        _LIBS[F] = lib
+    return _LIBS[F]
 
 
 def replay(F: ca.Function, xc0: np.ndarray, M: np.ndarray, pc: np.ndarray) -> Replay:

@@ -299,7 +299,6 @@ class RTI:
             solver = ca.conic(f"{self.name}_qp", self.settings.solver, qp, conic_options(self.settings))
             sol = solver(h=Hs, g=gs, a=As, lba=la, uba=ua, lbx=lx, ubx=ux, x0=ca.SX.zeros(nU))
             dU, lam_a, lam_x = sol["x"], sol["lam_a"], sol["lam_x"]
-            self.qp_solver = solver
         self.qp = ca.Function(
             f"{self.name}_qpsolve", [Hs, gs, As, la, ua, lx, ux], [dU, lam_a, lam_x],
             ["H", "g", "A", "lba", "uba", "lbx", "ubx"], ["dU", "lam_a", "lam_x"],
@@ -307,12 +306,13 @@ class RTI:
         # ---------------------------------------------------------------------- the step
         Hc, gc, Ac, lbac, ubac, lbxc, ubxc = self.condense(x0, U, u_prev, q_all)
         dU, lam_a, lam_x = self.qp(Hc, gc, Ac, lbac, ubac, lbxc, ubxc)
-        viol = ca.mmax(ca.vertcat(0.0, lbxc - dU, dU - ubxc))
-        if nc:
-            Ad = ca.mtimes(Ac, dU)
-            viol = ca.fmax(viol, ca.mmax(ca.vertcat(lbac - Ad, Ad - ubac)))
         if self.settings.solver == "unconstrained":
             viol = ca.SX(0.0)  # no inequalities in this solve
+        else:
+            viol = ca.mmax(ca.vertcat(0.0, lbxc - dU, dU - ubxc))
+            if nc:
+                Ad = ca.mtimes(Ac, dU)
+                viol = ca.fmax(viol, ca.mmax(ca.vertcat(lbac - Ad, Ad - ubac)))
         stat = ca.mtimes(Hc, dU) + gc + lam_x + (ca.mtimes(Ac.T, lam_a) if nc else 0)
         rel = ca.mmax(ca.fabs(stat)) / ca.fmax(1.0, ca.mmax(ca.fabs(gc)))
         every = ca.vertcat(dU, lam_a, lam_x, viol, rel)
@@ -328,18 +328,3 @@ class RTI:
             ["u0", "U_next", "ok", "dU", "kkt"],
         )  # fmt: skip
 
-
-def dense_qp_check(
-    H: Any, g: Any, A: Any, lba: Any, uba: Any, lbx: Any, ubx: Any, x: Any
-) -> tuple[float, float]:
-    """``(primal violation, objective 1/2 x'Hx + g'x)`` of a candidate ``x`` (numpy floats), for tests."""
-    import numpy as np
-
-    H, g, x = np.asarray(H, float), np.asarray(g, float).ravel(), np.asarray(x, float).ravel()
-    A = np.asarray(A, float)
-    viol = max(0.0, float(np.max(np.asarray(lbx).ravel() - x)), float(np.max(x - np.asarray(ubx).ravel())))
-    if A.size:
-        Ax = A @ x
-        lo, hi = np.asarray(lba).ravel(), np.asarray(uba).ravel()
-        viol = max(viol, float(np.max(lo - Ax)), float(np.max(Ax - hi)))
-    return viol, float(0.5 * x @ H @ x + g @ x)

@@ -474,7 +474,8 @@ def design_production(p: CepsParams, opts: DesignOptions, base: SM.StandardMapPa
         "K_td": _gain(c.derivative.K_td, "s", "the candidate with the best worst-case phase margin"),
         "K_d": _gain(mp.damping.K_d, "N*m*s/rad", "the map's motor-speed damping"),
     }
-    return Design(law, law.params, {"law": "comp", "gains": gains, "tried": list(tried), "margins": s})
+    report = {"law": "comp", "gains": gains, "tunings_tried": list(tried), "margins": s}
+    return Design(law, law.params, report)
 
 
 def speed_noise(p: CepsParams, mp: SM.StandardMapParams) -> float:
@@ -488,7 +489,7 @@ def speed_noise(p: CepsParams, mp: SM.StandardMapParams) -> float:
     s = p.sensors.theta_m
     sigma2 = s.noise_std**2 + s.quant**2 / 12.0
     Ts = 1.0 / mp.sample_rate
-    lam = 1.0 - math.exp(-2 * math.pi * mp.damping.f_lp * Ts)
+    lam = SM.first_order_gain(mp.damping.f_lp, Ts)
     return math.sqrt(2.0 * sigma2 / Ts**2 * lam / (2.0 - lam)) / mp.n_w
 
 
@@ -563,7 +564,7 @@ def design_static(p: CepsParams, opts: DesignOptions, base: SM.StandardMapParams
         "gains": gains,
         "friction_data": _data(data),
         "smoothing_tried": smooth_tried,
-        "kappa_tried": tried,
+        "tunings_tried": tried,
         "margins": s,
     }
     return Design(law, law.params, report)
@@ -632,7 +633,7 @@ def design_lugre(p: CepsParams, opts: DesignOptions, base: SM.StandardMapParams 
         "gains": gains,
         "friction_data": _data(data),
         "smoothing_tried": smooth_tried,
-        "kappa_tried": tried,
+        "tunings_tried": tried,
         "margins": s,
     }
     return Design(law, law.params, report)
@@ -692,7 +693,7 @@ def design_ekf(p: CepsParams, opts: DesignOptions, base: SM.StandardMapParams | 
             "design option" + ("" if tried[-1]["kappa"] == d.kappa else ", lowered for margins and hunting"),
         ),
     }
-    return Design(law, law.params, {"law": "ekf", "gains": gains, "kappa_tried": tried, "margins": s})
+    return Design(law, law.params, {"law": "ekf", "gains": gains, "tunings_tried": tried, "margins": s})
 
 
 def hunting(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> dict[str, Any]:

@@ -424,15 +424,16 @@ def reference_trajectory(
     """
     x, xm = x0, {**mt.nxt, "theta_m_prev": r_m * x0[2]}
     T_col = mt.T_boost + mt.T_damp
-    S, i_first = [], None
+    S, i_first, T_k = [], None, None
     for k in range(R.N):
-        if k > 0:
-            sensed = Vars({"T_tb_s": torque(st, x, q_ref), "theta_m_s": r_m * x[2], "v_veh_s": v_veh})
+        if k > 0:  # T_k: the torque of this stage's state, the last stage's T_ref
+            sensed = Vars({"T_tb_s": T_k, "theta_m_s": r_m * x[2], "v_veh_s": v_veh})
             terms = SM.map_terms(Vars(xm), sensed, mp)
             T_col, xm = terms.T_boost + terms.T_damp, terms.nxt
         x = R.phi(x, SM.command(T_col, mp)["i_tgt"], q_ref)
         i_c = SM.command(T_col + kappa_ff * T_f, mp)["i_tgt"]
-        S += [torque(st, x, q_ref), i_c]
+        T_k = torque(st, x, q_ref)
+        S += [T_k, i_c]
         i_first = i_c if i_first is None else i_first
     return ca.vertcat(*S), i_first
 
@@ -635,12 +636,8 @@ def unconstrained_law(params: NMPCParams) -> DiscreteModel:
     return nmpc_law(params, "unconstrained")
 
 
-def initial_state(params: NMPCParams) -> dict[str, float]:
-    """The EKF's initial variances (:func:`controllers.ekf_law.initial_state`); guess and counters 0."""
-    ek = EL.estimator(1.0 / params.map.sample_rate)
-    nz = params.noise
-    var = {"theta_ww": nz.P0_theta, "omega_ww": nz.P0_omega, "F_ld": nz.P0_F}
-    return {f"P_{n}__{n}": var[n] for n in ek.state_names if n in var}
+# The EKF's initial variances (NMPCParams has the EKF law's map and noise); guess and counters 0.
+initial_state = EL.initial_state
 
 
 def law(params: NMPCParams) -> AssistLaw:
@@ -702,6 +699,20 @@ def margins(p: CepsParams, the_law: AssistLaw, pts: Any) -> list[dict[str, Any]]
     return rows
 
 
+def design_params(
+    p: CepsParams, opts: Any, base: SM.StandardMapParams | None = None, tuning: NMPCTuning | None = None
+) -> tuple[NMPCParams, Any]:
+    """The NMPC's parameters for plant ``p`` as :func:`design` derives them (its docstring), and the
+    friction fit's data."""
+    from controllers import design as D
+
+    mp = base or SM.load_params()
+    friction, data = D.column_friction(p, opts.friction_fit)
+    pre = D.presliding(p, friction, opts.lugre.zeta)
+    model = P.replace(p, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0})
+    return NMPCParams(mp, model, D.ekf_noise(p, mp, opts.ekf), friction, pre, tuning or load_tuning()), data
+
+
 def design(
     p: CepsParams, opts: Any, base: SM.StandardMapParams | None = None, tuning: NMPCTuning | None = None
 ) -> Any:
@@ -719,12 +730,8 @@ def design(
     """
     from controllers import design as D
 
-    mp = base or SM.load_params()
-    t = tuning or load_tuning()
-    friction, data = D.column_friction(p, opts.friction_fit)
-    pre = D.presliding(p, friction, opts.lugre.zeta)
-    model = P.replace(p, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0})
-    params = NMPCParams(mp, model, D.ekf_noise(p, mp, opts.ekf), friction, pre, t)
+    params, data = design_params(p, opts, base, tuning)
+    t, friction, pre = params.tuning, params.friction, params.presliding
     check_feasible(p, params, max(opts.points.T_tb), min(opts.points.v_veh))
     the_law = law(params)
     s = D._summary(margins(p, law_unconstrained(params), opts.points), opts.points)

@@ -146,9 +146,9 @@ def design_markdown(name: str, report: dict[str, Any], params_source: str) -> st
     }
     for key, title in (
         ("smoothing_tried", f"Smoothing candidates tried: {smoothing.get(name, 'value')}"),
-        ("kappa_tried", "Tunings tried"),
+        ("tunings_tried", "Tunings tried"),
     ):
-        rows = report.get(key) or report.get("tried" if key == "kappa_tried" else "")
+        rows = report.get(key)
         if not rows:
             continue
         cols = list(rows[0])

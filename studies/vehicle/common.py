@@ -37,8 +37,6 @@ from plant.components import vehicle as V
 from plant.parameters import CepsParams
 from studies.runner import simulate
 
-G_N = V.G_N  # standard gravity [m/s^2]
-
 # fraction of a period by which a window may fall short and still count as whole periods
 PERIOD_SLACK = 0.01
 
