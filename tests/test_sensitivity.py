@@ -141,3 +141,21 @@ def test_a_side_outside_the_allowed_range_makes_the_difference_one_sided(default
     # m = 2 + 10 (x - x0): S = 10 x0 / 2 by either difference
     assert S[:, 0] == pytest.approx([5.0, 0.3])
     assert SA.morris_ranges(params, 0.2, sp) == [(0.8, 1.0), pytest.approx((0.048, 0.072))]
+
+
+def test_the_evaluator_perturbs_the_studys_own_set(default_params) -> None:
+    """``study sensitivity --params FILE`` perturbs FILE's set, not the shipped one: with the worm's
+    Coulomb and breakaway coefficients doubled, the nominal worm efficiencies the evaluator
+    measures drop (more mesh friction, lower efficiency both ways), and without a set it is the
+    shipped one."""
+    from ceps_ctrl import params as P
+
+    sc = registry()["sensitivity"].scenario(REDUCED)
+    f = default_params.worm.mesh.friction
+    key = "worm.mesh.friction"
+    rough = P.replace(default_params, **{f"{key}.mu_c": 2 * f.mu_c, f"{key}.mu_ba": 2 * f.mu_ba})
+    shipped = SA.evaluator(sc)({})
+    own = SA.evaluator(sc, rough)({})
+    assert SA.evaluator(sc, default_params)({}) == shipped
+    assert own["worm.eta_fwd"] < shipped["worm.eta_fwd"]
+    assert own["worm.eta_back"] < shipped["worm.eta_back"]

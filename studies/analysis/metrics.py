@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from ceps_ctrl import params as P
@@ -75,6 +75,8 @@ class StandardMetrics:
     weave_amplitude_tolerance: float = 1e-3
     params: str | None = None
     params_digest: str = ""
+    # the set to perturb when given (a study's own set; its values enter the sweep folder's hash)
+    base: Any = field(default=None, repr=False, compare=False)
 
     def names(self) -> list[str]:
         """The metrics this evaluator returns (weave only once its study exists)."""
@@ -90,7 +92,7 @@ class StandardMetrics:
         return out
 
     def plant(self, point: dict[str, Any]) -> Any:
-        base = base_plant(self.params, self.params_digest)
+        base = self.base if self.base is not None else base_plant(self.params, self.params_digest)
         return P.replace(base, **fix_constraints(point, base)) if point else base
 
     def __call__(self, point: dict[str, Any]) -> dict[str, float]:

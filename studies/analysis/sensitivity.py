@@ -113,12 +113,13 @@ def parameters(plant: Any, scope: str) -> list[tuple[str, float]]:
     return out
 
 
-def evaluator(sc: SensitivityScenario) -> StandardMetrics:
+def evaluator(sc: SensitivityScenario, plant: Any = None) -> StandardMetrics:
+    """The metrics evaluator of the scenario, perturbing ``plant`` (None: the shipped set)."""
     m = sc.metrics
     return StandardMetrics(bool(m.lissajous), bool(m.inverse_input), bool(m.worm_efficiency),
                            bool(m.rack_efficiency), bool(m.weave), m.lissajous_frequency,
                            m.inverse_input_frequency, m.worm_load, m.rack_load,
-                           m.weave_amplitude_tolerance)  # fmt: skip
+                           m.weave_amplitude_tolerance, base=plant)  # fmt: skip
 
 
 def _folder(kind: str, plant: Any, ev: StandardMetrics, points: list[dict]) -> Any:
@@ -271,7 +272,7 @@ def run(ctx: StudyContext) -> StudyResult:
     from studies.sweep import run_sweep
 
     sc, plant = ctx.scenario, ctx.plant
-    ev = evaluator(sc)
+    ev = evaluator(sc, plant)  # the study's own set (--params), not the shipped one
     names = ev.names()
     notes: list[str] = []
     if sc.metrics.weave and not weave_available():
@@ -359,7 +360,7 @@ def _screening(ctx: StudyContext, ev: StandardMetrics, names: list[str], params:
         notes.append(
             f"{int((~ok).sum())} Morris runs failed; the screening is skipped: {res.failed[0]['error']}"
         )
-        return
+        return [res.folder]
     mu = np.zeros((len(chosen), len(names)))
     sig = np.zeros_like(mu)
     for j, n in enumerate(names):

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -67,15 +66,11 @@ def cmd_identify(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from plant.ceps import default_params_path, load_params
+    from studies.cli import _plant_params
     from studies.identify import settings as S
 
     st = S.load(args.settings)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        plant = load_params(args.params)
-    for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
+    plant, src = _plant_params(args.params)
     if args.rig == "friction":
         paths = _friction_paths(plant)
         if not args.contact:
@@ -98,7 +93,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
         raise CepsError(f"the fitted values do not form a valid parameter set: {exc}") from None
     level = st.fit.confidence
     comments = {e.name: R.comment(e, level) for e in estimates if e.report}
-    src = str(args.params or default_params_path())
     header = (f"Parameter set identified by ceps-ctrl identify {args.rig} from {', '.join(args.data)}\n"
               f"start set: {src}; every value without a comment is the start set's (SI units)")  # fmt: skip
     files: dict[Path, Any] = {out / "params.toml": R.toml_text(P.to_tree(fitted), comments, header)}

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from pathlib import Path
 
 from ceps_ctrl.errors import CepsError
@@ -37,7 +36,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     from studies.sweep import run_sweep
     from studies.sweep.engine import dask_client
-    from studies.sweep.evaluators import StudyEvaluator, base_plant, file_digest
+    from studies.sweep.evaluators import StudyEvaluator, file_digest
     from studies.sweep.spec import load_spec
 
     spec = load_spec(args.spec)
@@ -52,12 +51,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             import dask.distributed  # noqa: F401
         except ImportError:
             dask_client(args.dask, workers)  # raises the message that says how to install it
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        digest = file_digest(spec.params)
-        base_plant(spec.params, digest)
-    for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
+    from studies.cli import _plant_params
+
+    _plant_params(spec.params)  # refused here if invalid; its warnings once (the workers load it silently)
+    digest = file_digest(spec.params)
     ev = StudyEvaluator(spec.studies, spec.scenario_keys, spec.fixed, spec.metrics, spec.params, digest)
     res = run_sweep(spec.points(), ev, Path(folder), workers, args.dask, spec.label,
                     progress=not args.no_progress, retry_failed=args.retry_failed)  # fmt: skip
