@@ -368,7 +368,10 @@ def run(ctx: StudyContext) -> StudyResult:
     report.figures(res, g, sc, list(rows))
     robust, safer = None, []
     if sc.robust == "yes":
-        robust, safer = robustness(p, des, sc, opts, ctx.jobs, ctx.progress)
+        f_t = sc.lissajous.f_table
+        done = {row: lissajous_result(g, row, f_t) for row in rows}  # the nominal runs, not repeated
+        nominal_H = {row: torque_hysteresis(r) if r is not None else float("nan") for row, r in done.items()}
+        robust, safer = robustness(p, des, sc, opts, ctx.jobs, ctx.progress, nominal_H)
         report.robust_figure(res, robust, sc)
         for row in safer:
             if row["law_params"] is not None:
@@ -395,15 +398,20 @@ def run(ctx: StudyContext) -> StudyResult:
     return res
 
 
+def lissajous_result(g: dict, row: str, f: float) -> dict[str, Any] | None:
+    """Row ``row``'s Lissajous result at ``f`` [Hz] in the grouped results ``g`` (None: failed, not run)."""
+    for c, r in g.get((row, "lissajous"), []):
+        if abs(c.f - f) < 1e-9:
+            return r if r["ok"] else None
+    return None
+
+
 def summarise(g: dict, des: dict[str, D.Design], sc: CompareScenario) -> list[dict[str, Any]]:
     """One row per law (the reference last) with the table's quantities (module docstring)."""
     f_t, f_feel = sc.lissajous.f_table, sc.inverse.f_feel
 
     def liss(row: str, f: float) -> dict[str, Any] | None:
-        for c, r in g.get((row, "lissajous"), []):
-            if abs(c.f - f) < 1e-9:
-                return r if r["ok"] else None
-        return None
+        return lissajous_result(g, row, f)
 
     ref_l, map_l = liss(REFERENCE, f_t), liss("map", f_t)
     out = []
@@ -509,20 +517,23 @@ def _headline(res: StudyResult, table: list[dict[str, Any]], sc: CompareScenario
 
 
 def robustness(
-    p: Any, des: dict[str, D.Design], sc: CompareScenario, opts: D.DesignOptions, jobs: int, progress: bool
+    p: Any, des: dict[str, D.Design], sc: CompareScenario, opts: D.DesignOptions, jobs: int, progress: bool,
+    nominal_H: dict[str, float] | None = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Each law (designed for ``p``) on the perturbed plants (module docstring), and the safer
     tunings of the laws that fail a case (:func:`safer_tunings`).
 
     Per case the map and the frictionless reference run on the same perturbed plant, so
-    the removal is measured as nominally; ``retained`` is that removal over the nominal one.
+    the removal is measured as nominally; ``retained`` is that removal over the nominal one,
+    from ``nominal_H``: each row's torque hysteresis [N m] at the table frequency on ``p``
+    (the comparison's own runs; NaN where one failed), run here when not given.
     """
     f = sc.lissajous.f_table
     perturbed = {f"friction x{k:g}": scale_friction(p, float(k)) for k in sc.robustness.friction}
     perturbed[f"noise x{sc.robustness.noise:g}"] = with_noise(p, sc.sensors, sc.robustness.noise)
     rows = {"nominal": p, **perturbed}
     cases = []
-    for case, pp in rows.items():
+    for case, pp in (rows if nominal_H is None else perturbed).items():
         cases.append(
             Case(
                 "lissajous",
@@ -540,6 +551,9 @@ def robustness(
     g = _group(cases, results)
 
     def H(key: str) -> float:
+        case, row = key.split("|", 1)
+        if case == "nominal" and nominal_H is not None:
+            return nominal_H[row]
         r = g[(key, "lissajous")][0][1]
         return torque_hysteresis(r) if r["ok"] else float("nan")
 
