@@ -155,7 +155,7 @@ def lissajous(plant: Any, law: AssistLaw, sc: CompareScenario, f: float) -> dict
     [A] and the battery energy ``energy`` [J] over that period, and ``envelope_inside``.
     """
     L = sc.lissajous
-    pp = P.replace(plant, **{"rack_port.k_ld": L.load.k_ld, "rack_port.c_ld": L.load.c_ld})
+    pp = T.bench_plant(plant, L.load)
     A, w, v = L.torque_amplitude, 2 * math.pi * f, L.load.vehicle_speed
     ts = simulate(
         pp,
@@ -202,7 +202,7 @@ def observer_convergence(plant: Any, law: AssistLaw, sc: CompareScenario, f: flo
     ``observer_tol`` times ``T_c`` [s].
     """
     L = sc.lissajous
-    pp = P.replace(plant, **{"rack_port.k_ld": L.load.k_ld, "rack_port.c_ld": L.load.c_ld})
+    pp = T.bench_plant(plant, L.load)
     A, w = L.torque_amplitude, 2 * math.pi * f
     ts = simulate(
         pp,

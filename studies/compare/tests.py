@@ -97,7 +97,8 @@ class BenchLoad:
     vehicle_speed: float = param("m/s", "vehicle speed the sensors report", ge=0)
 
 
-def _plant(p: Any, load: BenchLoad) -> Any:
+def bench_plant(p: Any, load: BenchLoad) -> Any:
+    """Plant ``p`` with the bench's rack spring and damper ``load`` at the rack port."""
     return P.replace(p, **{"rack_port.k_ld": load.k_ld, "rack_port.c_ld": load.c_ld})
 
 
@@ -118,7 +119,7 @@ def hands_off(
         return np.where(t < ho.t_release, rise, 0.0)
 
     ts = simulate(
-        _plant(p, load),
+        bench_plant(p, load),
         law,
         ho.duration,
         lambda t: {"T_drv": T(t), "F_ld": 0 * t, "v_veh": v + 0 * t},
@@ -171,7 +172,7 @@ def ramp_hold(
         return np.where(t < t0, pre, np.where(t < t1, up, np.where(t < t2, down, rh.T_small)))
 
     ts = simulate(
-        _plant(p, load),
+        bench_plant(p, load),
         law,
         duration,
         lambda t: {"T_drv": T(t), "F_ld": 0 * t, "v_veh": v + 0 * t},

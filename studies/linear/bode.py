@@ -26,6 +26,7 @@ and ``K_a`` the map's slope at the operating torque; reported at ``f_min``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -58,8 +59,8 @@ class BodeScenario:
         return []
 
 
-def frequencies(sc: BodeScenario) -> np.ndarray:
-    """The log-spaced analysis grid [Hz]."""
+def frequencies(sc: Any) -> np.ndarray:
+    """The log-spaced analysis grid [Hz] of a scenario with ``f_min``, ``f_max``, ``f_points``."""
     return np.geomspace(sc.f_min, sc.f_max, sc.f_points)
 
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.params import choice, int_param, param
-from studies.linear.bode import describe_mode, least_stable
+from studies.linear.bode import describe_mode, frequencies, least_stable
 from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, response
 from studies.standard import inverse_input as II
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
@@ -105,7 +105,7 @@ def run(ctx: StudyContext) -> StudyResult:
 
     sc: BodeInverseScenario = ctx.scenario
     inv = II.STUDY.scenario()
-    f = np.geomspace(sc.f_min, sc.f_max, sc.f_points)
+    f = frequencies(sc)  # the same log-spaced grid as the direct Bode study
     f_nl = np.asarray(inv.frequencies, float)
     res = StudyResult()
     fig, ax = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)

@@ -35,6 +35,7 @@ from ceps_ctrl.linearize import select
 from ceps_ctrl.params import param
 from studies.linear._rack_load import loaded_point
 from studies.linear.common import OperatingPointSpec, assist_loop, response
+from studies.standard.column_steps import BenchFixture
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
 
 # output -> (physical name, SI unit per N m, plot scale, plot unit per N m)
@@ -46,19 +47,11 @@ OUTPUTS = {
 
 
 @dataclass(frozen=True)
-class StepBench:
-    """The bench's input-shaft fixture (scenario table ``[bench]``)."""
-
-    J_in: float = param("kg*m^2", "inertia of the bench input shaft (shaft, transducer, drive)", gt=0,
-                        typical=(1e-5, 5e-3))
-
-
-@dataclass(frozen=True)
 class StepScenario:
     duration: float = param("s", "response length", gt=0)
     f_static: float = param("Hz", "frequency standing in for 0 in the static gain", gt=0)
     rack_load: float = param("N/m", "rack spring load (in sliding: passing through the centre)", ge=0)
-    bench: StepBench
+    bench: BenchFixture
     op: OperatingPointSpec
 
 

@@ -78,7 +78,7 @@ def simulate_up_down(
     return UpDown(t=t, up=up, down=down)
 
 
-def _vertex(t: np.ndarray, y: np.ndarray, i: int) -> float:
+def vertex(t: np.ndarray, y: np.ndarray, i: int) -> float:
     """Time [s] of the vertex of the parabola through samples ``i-1, i, i+1`` (uniform grid)."""
     if i <= 0 or i >= len(y) - 1:
         return float(t[i])
@@ -147,7 +147,7 @@ def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, spec: StepMetricsSpec)
     log_dec = f_ring = float("nan")
     if i1 is not None and i2 is not None and e[i1] > 0 > e[i2]:
         log_dec = float(np.log(e[i1] / -e[i2]))
-        f_ring = 0.5 / (_vertex(t, e, i2) - _vertex(t, e, i1))
+        f_ring = 0.5 / (vertex(t, e, i2) - vertex(t, e, i1))
     zeta = damping_ratio(log_dec, os_)
     return {
         "settled": y_f, "rise_time": float(info["RiseTime"]), "overshoot": os_, "zeta": zeta,

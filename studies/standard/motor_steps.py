@@ -40,6 +40,7 @@ from ceps_ctrl.params import array_param, int_param, param
 from plant import rigs
 from plant.ceps import state_scales
 from studies.standard._rigsim import RigIntegration, RigRun, run_cases, simulate_rig
+from studies.standard._steps import vertex
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
 
 
@@ -104,16 +105,10 @@ def free_ringing(t: np.ndarray, e: np.ndarray, t_free: float) -> tuple[float, fl
     pk = [k for k in range(max(k0, 1), len(e) - 1) if e[k] > e[k - 1] and e[k] >= e[k + 1] and e[k] > 0]
     if len(pk) < 2:
         return float("nan"), float("nan")
-    dt = float(t[1] - t[0])
-
-    def vertex(k: int) -> float:
-        a, b, c = e[k - 1], e[k], e[k + 1]
-        den = a - 2 * b + c
-        return float(t[k] + (0.5 * (a - c) / den if den != 0 else 0.0) * dt)
-
     n = len(pk) - 1
     delta = float(np.log(e[pk[0]] / e[pk[-1]]) / n)
-    return float(delta / np.sqrt(4 * np.pi**2 + delta**2)), float(n / (vertex(pk[-1]) - vertex(pk[0])))
+    f_ring = n / (vertex(t, e, pk[-1]) - vertex(t, e, pk[0]))
+    return float(delta / np.sqrt(4 * np.pi**2 + delta**2)), float(f_ring)
 
 
 def evaluate(sc: MotorStepsScenario, T: float, T_s: float, r: RigRun) -> dict[str, float]:

@@ -234,3 +234,18 @@ def window(ts: TimeSeries, t_from: float, names: Mapping[str, str]) -> dict[str,
     out = {"t": ts.t[sel]}
     out.update({new: np.asarray(ts[old])[sel] for new, old in names.items()})
     return out
+
+
+def friction_tag(k: float) -> str:
+    """Metric-name suffix of a run at friction times ``k`` (none at 1)."""
+    return "" if k == 1.0 else f"_friction_x{k:g}".replace(".", "_")
+
+
+def search_note(k: float, history: list) -> str:
+    """The note of an amplitude search that stopped unconverged (``history``: (amplitude [rad], peak
+    lateral acceleration [m/s^2]) per run)."""
+    A, peak = history[-1]
+    return (
+        f"friction x{k:g}: amplitude search stopped after {len(history)} runs at "
+        f"{math.degrees(A):.3g} deg, peak {in_unit(peak, 'm/s^2', 'g_n'):.3g} g"
+    )

@@ -210,10 +210,6 @@ def run_case(case: TransitionCase) -> dict[str, Any]:
     }
 
 
-def _tag(k: float) -> str:
-    return "" if k == 1.0 else f"_friction_x{k:g}".replace(".", "_")
-
-
 def _plot(res: list[dict[str, Any]], ctx: StudyContext) -> dict[str, Any]:
     import matplotlib.pyplot as plt
 
@@ -276,16 +272,12 @@ def run(ctx: StudyContext) -> StudyResult:
     notes: list[str] = []
     tables: dict[str, Table] = {}
     for r in res:
-        k, tag = r["friction"], _tag(r["friction"])
+        k, tag = r["friction"], C.friction_tag(r["friction"])
         for name, value in r["metrics"].items():
             si, shown, doc = METRICS[name]
             metrics[name + tag] = Metric(C.in_unit(value, si, shown), shown, f"{doc}, friction x{k:g}")
         if not r["converged"]:
-            A, peak = r["history"][-1]
-            notes.append(
-                f"friction x{k:g}: amplitude search stopped after {len(r['history'])} runs at "
-                f"{math.degrees(A):.3g} deg, peak {C.in_unit(peak, 'm/s^2', 'g_n'):.3g} g"
-            )
+            notes.append(C.search_note(k, r["history"]))
         if r["return"] is None:
             notes.append(f"friction x{k:g}: the ramp did not reach the release angle; no return run")
         sfx = f"x{k:g}".replace(".", "_")

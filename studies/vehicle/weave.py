@@ -197,10 +197,6 @@ def run_case(case: WeaveCase) -> dict[str, Any]:
     }
 
 
-def _tag(k: float) -> str:
-    return "" if k == 1.0 else f"_friction_x{k:g}".replace(".", "_")
-
-
 def in_reference(sc: WeaveScenario, name: str, value: float) -> bool | None:
     """Whether ``value`` [SI] lies in the reference range of metric ``name`` (None: no range)."""
     rng = getattr(sc.reference, name, None)
@@ -284,7 +280,7 @@ def run(ctx: StudyContext) -> StudyResult:
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
     for r in res:
-        k, tag = r["friction"], _tag(r["friction"])
+        k, tag = r["friction"], C.friction_tag(r["friction"])
         for name, value in r["metrics"].items():
             si, shown, doc = METRICS[name]
             metrics[name + tag] = Metric(C.in_unit(value, si, shown), shown, f"{doc}, friction x{k:g}")
@@ -296,11 +292,7 @@ def run(ctx: StudyContext) -> StudyResult:
                     f"the reference range {lo:.3g} .. {hi:.3g} {shown}"
                 )
         if not r["converged"]:
-            A, peak = r["history"][-1]
-            notes.append(
-                f"friction x{k:g}: amplitude search stopped after {len(r['history'])} runs at "
-                f"{math.degrees(A):.3g} deg, peak {C.in_unit(peak, 'm/s^2', 'g_n'):.3g} g"
-            )
+            notes.append(C.search_note(k, r["history"]))
         w = r["window"]
         n = len(w["t"])
         if cols and n != len(next(iter(cols.values()))):
