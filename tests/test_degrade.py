@@ -71,3 +71,21 @@ def test_the_blocks_are_symbolic() -> None:
     beta, i_num = f([0.5, 0.0, 1.0], 0.0, 10.0, 0.0)
     assert float(i_num) == pytest.approx(5.0)
     assert float(beta) == pytest.approx(0.5 - TS / FB.T_blend)
+
+
+def test_the_blocks_take_symbolic_parameters() -> None:
+    """A law compiles its Fallback parameters as symbols: the same numbers as with floats."""
+    names = ("r_max", "f_monitor", "T_blend", "i_eps")
+    syms = [ca.SX.sym(n) for n in names]
+    fb = degrade.Fallback(*syms)
+    x = ca.SX.sym("x", 3)
+    xc = SimpleNamespace(beta=x[0], r_f=x[1], trip=x[2])
+    nxt, _, i = degrade.step(xc, 30.0, 0.0, 10.0, 0.0, fb, DI_MAX, TS)
+    f = ca.Function("f", [x, *syms], [nxt["r_f"], nxt["trip"], nxt["beta"], i])
+    got = [float(v) for v in f([1.0, 9.9, 0.0], FB.r_max, FB.f_monitor, FB.T_blend, FB.i_eps)]
+    num_nxt, _, num_i = degrade.step(
+        SimpleNamespace(beta=1.0, r_f=9.9, trip=0.0), 30.0, 0.0, 10.0, 0.0, FB, DI_MAX, TS
+    )
+    want = [float(num_nxt[k]) for k in ("r_f", "trip", "beta")] + [float(num_i)]
+    assert got == pytest.approx(want, rel=1e-12)
+    assert want[1] == 1.0  # the step crosses r_max: the symbolic trip is a real one
