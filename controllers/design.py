@@ -35,6 +35,7 @@ import numpy as np
 from ceps_ctrl import oscillation
 from ceps_ctrl import params as P
 from ceps_ctrl.params import array_param, choice, int_param, param
+from controllers.active_damping import ReturnCheck
 from controllers.base import AssistLaw
 from plant import operating_points
 from plant.linear import assist_loop
@@ -142,6 +143,7 @@ class DesignOptions:
     production: ProductionDesign
     safer: SaferTuning
     hunting: HuntingCheck
+    damping: ReturnCheck
 
 
 def default_options_path() -> Path:

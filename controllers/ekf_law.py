@@ -75,7 +75,7 @@ def update(xc: Vars, m: Vars, p: EKFParams, Ts: float) -> tuple[dict, dict]:
     cmd = SM.command(t.T_column + T_fc, p.map)
     nxt = {**t.nxt, **estimator.predict(est, m, cmd["i_tgt"], p.noise)}
     out = {
-        **cmd, "T_ic": t.T_ic, "T_td": t.T_td, "T_fc": T_fc, "T_f_hat": est.T_f, "F_r_hat": est.F_r,
+        **cmd, **production.term_outputs(t), "T_fc": T_fc, "T_f_hat": est.T_f, "F_r_hat": est.F_r,
         "omega_c_hat": est.omega_c, "theta_c_hat": est.theta_c,
     }  # fmt: skip
     return nxt, out

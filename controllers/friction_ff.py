@@ -84,7 +84,7 @@ def update(xc: Vars, m: Vars, p: StaticFFParams) -> tuple[dict, dict]:
     T_fc = c.kappa * lumped_column.steady_torque(
         w, t.map.T_boost, f, c.omega_0 * f.T_c, ops.tanh(w / c.omega_0)
     )
-    out = {**SM.command(t.T_column + T_fc, p.map), "T_ic": t.T_ic, "T_td": t.T_td, "T_fc": T_fc}
+    out = {**SM.command(t.T_column + T_fc, p.map), **production.term_outputs(t), "T_fc": T_fc}
     return t.nxt, out
 
 

@@ -91,8 +91,7 @@ def update(xc: Vars, m: Vars, p: LuGreParams) -> tuple[dict, dict]:
     T_fc = c.kappa * T_f
     out = {
         **SM.command(t.T_column + T_fc, p.map),
-        "T_ic": t.T_ic,
-        "T_td": t.T_td,
+        **production.term_outputs(t),
         "T_fc": T_fc,
         "T_f_hat": T_f,
     }

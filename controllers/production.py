@@ -9,11 +9,15 @@ Per ECU sample (period ``T_s``), besides the map's lead, boost and motor-speed d
     dT_raw    = (T_tb_s[k] - T_tb_s[k-1]) / T_s                     torque-sensor rate [N m/s]
     dT_f      = dT_f + l_t (dT_raw - dT_f)                          low-pass at f_td
     T_td      = K_td dT_f                                           torque-derivative compensation [N m]
-    T_column  = T_boost + T_damp + T_ic + T_td (+ the friction term of a law built on this)
+    T_ad      = -c_ho (K_ad(v) omega_m + K_ret(v) theta_m) / n_w       active damping and return [N m]
+                (c_ho: the hands-off confidence, :func:`controllers.active_damping.step`)
+    T_column  = T_boost + T_damp + T_ic + T_td + T_ad (+ the friction term of a law built on this)
 
 ``J_ic`` [kg m^2] is the inertia compensated at the column (motor plus worm, reflected,
 ``(J_m + J_wg) n_w^2``, times a fraction), ``K_td`` [s] the torque-derivative gain. A gain of
-0 switches a compensator off. Design rules: :func:`design`.
+0 switches a compensator off; the active damping and return (:mod:`controllers.active_damping`)
+are off in this law and sized by each friction-compensating law's design for the friction it
+removes. Design rules: :func:`design`.
 """
 
 from __future__ import annotations
@@ -25,17 +29,26 @@ from typing import Any
 from ceps_ctrl import params as P
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import param
+from controllers import active_damping
 from controllers import design as bench_design
 from controllers import standard_map as SM
 from controllers.base import AssistLaw, LawSpec
 
-STATES = SM.STATES + (
-    Signal("alpha_f", "rad/s^2", "filtered motor acceleration"),
-    Signal("dT_f", "N*m/s", "filtered torque-sensor rate"),
+STATES = (
+    SM.STATES
+    + (
+        Signal("alpha_f", "rad/s^2", "filtered motor acceleration"),
+        Signal("dT_f", "N*m/s", "filtered torque-sensor rate"),
+    )
+    + active_damping.STATES
 )
-OUTPUTS = SM.OUTPUTS + (
-    Signal("T_ic", "N*m", "inertia compensation at the column"),
-    Signal("T_td", "N*m", "torque-derivative compensation at the column"),
+OUTPUTS = (
+    SM.OUTPUTS
+    + (
+        Signal("T_ic", "N*m", "inertia compensation at the column"),
+        Signal("T_td", "N*m", "torque-derivative compensation at the column"),
+    )
+    + active_damping.OUTPUTS
 )
 
 
@@ -55,6 +68,7 @@ class TorqueDerivative:
 class Compensators:
     inertia: InertiaCompensation
     derivative: TorqueDerivative
+    damping: active_damping.ActiveDamping
 
 
 @dataclass(frozen=True)
@@ -80,12 +94,13 @@ class ProductionTerms:
     map: SM.MapTerms
     T_ic: Any
     T_td: Any
+    damping: dict[str, Any]  # the active damping's outputs (controllers.active_damping.OUTPUTS)
     nxt: dict[str, Any]
 
     @property
     def T_column(self) -> Any:
-        """``T_boost + T_damp + T_ic + T_td`` [N m]."""
-        return self.map.T_boost + self.map.T_damp + self.T_ic + self.T_td
+        """``T_boost + T_damp + T_ic + T_td + T_ad`` [N m]."""
+        return self.map.T_boost + self.map.T_damp + self.T_ic + self.T_td + self.damping["T_ad"]
 
 
 def production_terms(xc: Vars, m: Vars, mp: SM.StandardMapParams, c: Compensators) -> ProductionTerms:
@@ -96,14 +111,29 @@ def production_terms(xc: Vars, m: Vars, mp: SM.StandardMapParams, c: Compensator
     alpha_f = xc.alpha_f + SM.first_order_gain(c.inertia.f_acc, Ts) * (alpha_raw - xc.alpha_f)
     dT_raw = (m.T_tb_s - xc.T_prev) / Ts
     dT_f = xc.dT_f + SM.first_order_gain(c.derivative.f_td, Ts) * (dT_raw - xc.dT_f)
-    nxt = {**t.nxt, "alpha_f": alpha_f, "dT_f": dT_f}
-    return ProductionTerms(t, c.inertia.J_ic * alpha_f / mp.n_w, c.derivative.K_td * dT_f, nxt)
+    nxt_ad, out_ad, _ = active_damping.step(
+        xc, m.T_tb_s, dT_raw, m.theta_m_s / mp.n_w, t.omega_m / mp.n_w, m.v_veh_s, c.damping, Ts
+    )
+    nxt = {**t.nxt, "alpha_f": alpha_f, "dT_f": dT_f, **nxt_ad}
+    return ProductionTerms(t, c.inertia.J_ic * alpha_f / mp.n_w, c.derivative.K_td * dT_f, out_ad, nxt)
+
+
+def with_damping(params: Any, ad: active_damping.ActiveDamping) -> Any:
+    """A compensating law's parameter set (one with ``compensators``) with the active damping ``ad``."""
+    import dataclasses
+
+    return dataclasses.replace(params, compensators=dataclasses.replace(params.compensators, damping=ad))
+
+
+def term_outputs(t: ProductionTerms) -> dict[str, Any]:
+    """The compensators' outputs (:data:`OUTPUTS` beyond the map's) of one step [N m]."""
+    return {"T_ic": t.T_ic, "T_td": t.T_td, **t.damping}
 
 
 def update(xc: Vars, m: Vars, p: ProductionParams) -> tuple[dict, dict]:
     """One ECU step (module docstring)."""
     t = production_terms(xc, m, p.map, p.compensators)
-    return t.nxt, {**SM.command(t.T_column, p.map), "T_ic": t.T_ic, "T_td": t.T_td}
+    return t.nxt, {**SM.command(t.T_column, p.map), **term_outputs(t)}
 
 
 def production(params: ProductionParams) -> DiscreteModel:
@@ -118,6 +148,7 @@ def compensators(p: Any, d: bench_design.ProductionDesign, fraction: float, K_td
     return Compensators(
         inertia=InertiaCompensation(J_ic=J_ic, f_acc=d.f_acc),
         derivative=TorqueDerivative(K_td=K_td, f_td=d.f_td),
+        damping=active_damping.off(),
     )
 
 

@@ -147,11 +147,17 @@ def ceps_model(driver_port: str = "torque", rack_port: str = "spring") -> Model:
 
 
 @cache
-def design_model(kind: str = "two_inertia", driver_port: str = "torque", current_loop: str = "lag") -> Model:
-    """A reduced design model (module docstring): ``kind`` "two_inertia" or "three_inertia"."""
+def design_model(
+    kind: str = "two_inertia",
+    driver_port: str = "torque",
+    current_loop: str = "lag",
+    rack_port: str = "spring",
+) -> Model:
+    """A reduced design model (module docstring): ``kind`` "two_inertia" or "three_inertia", on the
+    bench's spring or the single-track vehicle (``rack_port``)."""
     if kind not in DESIGN_GROUPS:
         raise ValueError(f"design model must be one of {tuple(DESIGN_GROUPS)}, got {kind!r}")
-    return assembly(driver_port, kind, current_loop).model()
+    return assembly(driver_port, kind, current_loop, rack_port).model()
 
 
 TORSION_BAR_INPUT = Signal("T_tb", "N*m", "torsion-bar torque on the column (measured by the torque sensor)")
