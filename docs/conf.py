@@ -30,6 +30,7 @@ extensions = [
     "sphinx.ext.viewcode",
     "plaintext_docstrings",
     "parameter_tables",
+    "measure_tables",
 ]
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}

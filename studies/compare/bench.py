@@ -689,3 +689,49 @@ def arm_weave(plant: Any, law: AssistLaw, arm: Any) -> TestResult:
     from studies.compare.scenario import arm_plant
 
     return weave(arm_plant(plant, arm), law)
+
+
+DEGRADED = "degraded"  # the output a law with a monitor raises when it degrades (controllers.degrade)
+
+
+def fault_run(
+    p: Any, law: AssistLaw, fs: Any, kind: str | None, load: BenchLoad, integ: Integration, di_max: float
+) -> TestResult:
+    """The sine steer of :class:`studies.compare.scenario.Faults` with the fault ``kind`` from
+    ``fault_time`` (None: no fault, the reference run), the law on an ECU whose readings carry it
+    (:func:`controllers.ecu_effects.on_ecu`).
+
+    Metrics after the fault: ``detected`` (1 when the law's ``degraded`` output rose; NaN for a law
+    without a monitor), ``t_detect`` [s] from the fault to it, ``di_step`` [A] the largest change
+    of the current target from one ECU sample to the next and ``rate_ok`` (1 when it is within
+    ``di_max T_s``, ``di_max`` [A/s] the power stage's current-rate limit); the traces ``t`` [s] and
+    ``T_tb`` [N m] for the torque transient against the run without the fault.
+    """
+    from controllers.ecu_effects import on_ecu
+
+    run_law = law if kind is None else on_ecu(law, fs.errors(kind))
+    w = 2.0 * math.pi * fs.frequency
+    v = load.vehicle_speed
+    ts = simulate(
+        bench_plant(p, load),
+        run_law,
+        fs.duration,
+        lambda t: {"T_drv": fs.amplitude * np.sin(w * t), "F_ld": 0 * t, "v_veh": v + 0 * t},
+        options=integ.options(),
+        label=f"fault {kind or 'none'} {law.name}",
+    )
+    t = ts.t
+    after = t >= fs.fault_time
+    i = ts["ctrl.i_tgt"]
+    steps = np.abs(np.diff(i))[after[1:]]
+    di_step = float(np.max(steps)) if steps.size else 0.0
+    Ts = law.model.Ts
+    metrics: dict[str, float] = {"di_step": di_step, "rate_ok": float(di_step <= di_max * Ts * (1 + 1e-9))}
+    name = f"ctrl.{DEGRADED}"
+    if DEGRADED in law.model.output_names:
+        hit = np.flatnonzero(after & (ts[name] > 0.5))
+        metrics["detected"] = float(hit.size > 0)
+        metrics["t_detect"] = float(t[hit[0]] - fs.fault_time) if hit.size else math.nan
+    else:
+        metrics["detected"], metrics["t_detect"] = math.nan, math.nan
+    return TestResult.of(ts.meta, metrics, {"t": t, "T_tb": ts["T_tb"]})

@@ -41,12 +41,12 @@ from typing import Any
 
 from ceps_ctrl import params as P
 from controllers import design as bench_design
-from controllers import registry
+from controllers import registry, standard_map
 from controllers.base import AssistLaw
 from plant.friction import frictionless
 from studies.compare import bench
 from studies.compare.bench import TestResult
-from studies.compare.scenario import CompareScenario, inverse_scenario, with_noise
+from studies.compare.scenario import FAULT_KINDS, CompareScenario, inverse_scenario, with_noise
 from studies.standard._rigsim import run_cases
 from studies.study import Metric, Study, StudyContext, StudyResult
 
@@ -62,6 +62,7 @@ TESTS = (
     "arm_weave",
     "weave",
     "observer",
+    "faults",
 )
 WEAVE_TESTS = ("arm_weave", "weave")
 
@@ -156,6 +157,11 @@ class Case:
             return g(bench.arm_weave, p, law, sc.arm)
         if self.test == "weave":
             return g(bench.weave, p, law)
+        if self.test == "faults":
+            (kind,) = self.point
+            # the power stage's current-rate limit, as the shipped map declares it
+            di_max = standard_map.load_params().di_max
+            return g(bench.fault_run, p, law, sc.faults, kind, L.load, sc.integration, di_max)
         raise ValueError(f"unknown test {self.test!r}; known: {TESTS}")
 
 
@@ -263,6 +269,8 @@ def cases_of(rows: dict[str, tuple[Any, AssistLaw]], sc: CompareScenario) -> lis
         ]
         if sc.weave == "yes":
             out += [Case(t, row, plant, law, sc) for t in WEAVE_TESTS]
+        if row != REFERENCE:
+            out += [Case("faults", row, plant, law, sc, (kind,)) for kind in (None, *FAULT_KINDS)]
         if law.spec.convergence is not None and row != REFERENCE:
             out.append(Case("observer", row, plant, law, sc, (L.old_amplitude, L.old_frequency)))
     return out

@@ -36,6 +36,8 @@ SUMMARY = {
     "hands_off_overshoot_max": ("hands_off_overshoot_max", "1"),
     "limit_cycle": ("limit_cycle", "bool"),
     "chatter": ("chatter", "bool"),
+    "faults_detected": ("faults_detected", "count"),
+    "fault_rate_ok": ("fault_rate_ok", "bool"),
     "pm_min_deg": ("pm_min", "deg"),
     "gm_min_db": ("gm_min", "dB"),
 }
@@ -50,6 +52,48 @@ def _jsonable(o: Any) -> Any:
     if isinstance(o, np.floating):
         return float(o)
     return str(o)
+
+
+def _faults_md(rows: list[dict[str, Any]], sc: Any) -> list[str]:
+    """The faults table of compare.md: per law and fault, detected (and when), the largest current
+    step against the rate limit, the torque transient, stable."""
+    from controllers import standard_map
+    from studies.compare.scenario import FAULT_KINDS
+
+    laws = [r for r in rows if "fault_rate_ok" in r]
+    if not laws:
+        return []
+    fs = sc.faults
+    limit = standard_map.load_params().di_max / standard_map.load_params().sample_rate
+    md = [
+        "",
+        f"Sensor faults from {fs.fault_time:g} s of a {fs.amplitude:g} N m, {fs.frequency:g} Hz sine steer "
+        f"(torque sensor stuck; offset {fs.torque_offset:g} N m; motor angle lost; current gain "
+        f"x{fs.current_gain:g}): detected after [ms] (- without a monitor, no if it stayed on the law), "
+        f"the largest current step per ECU sample [A] (limit {limit:g} A), the largest torsion-bar torque "
+        "difference to the run without the fault [N m], unstable runs marked:",
+        "",
+        "| law | " + " | ".join(k.replace("_", " ") for k in FAULT_KINDS) + " | rate limit kept |",
+        "|---|" + "---|" * (len(FAULT_KINDS) + 1),
+    ]
+    for r in laws:
+        cells = []
+        for k in FAULT_KINDS:
+            pre = f"fault_{k}_"
+            if not r.get(pre + "stable", False):
+                cells.append("**unstable**")
+                continue
+            det = r.get(pre + "detected", math.nan)
+            when = "-" if not math.isfinite(det) else (
+                f"{1e3 * r[pre + 't_detect']:.0f} ms" if det == 1.0 else "no"
+            )  # fmt: skip
+            cells.append(
+                f"{when}; {r.get(pre + 'di_step', math.nan):.1f} A; {r.get(pre + 'dT_tb', math.nan):.2f} N m"
+            )
+        md.append(
+            f"| {r['law']} | " + " | ".join(cells) + f" | {'yes' if r['fault_rate_ok'] else '**no**'} |"
+        )
+    return md
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -220,6 +264,7 @@ def tables(
             for r in rows
             if any(c.key in r for c in counters)
         ]
+    md += _faults_md(rows, sc)
     if mc is not None:
         o = mc.options
         md += [

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -115,6 +116,44 @@ class MonteCarlo:
     vehicle_speed: float = param("m/s", "speed of the hands-off torque-pulse release on the vehicle", gt=0)
 
 
+FAULT_KINDS = ("torque_stuck", "torque_offset", "motor_angle_lost", "current_gain")
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Sensor faults injected mid-manoeuvre: a sine steer on the Lissajous bench with, from
+    ``fault_time``, one of :data:`FAULT_KINDS` (the torque sensor stuck at its last reading, the
+    torque sensor offset by ``torque_offset``, the motor angle lost (reading 0), the current
+    sensor's gain times ``current_gain``), each beside the same run without a fault
+    (:func:`studies.compare.bench.fault_run`)."""
+
+    amplitude: float = param("N*m", "driver-torque amplitude of the sine steer", gt=0)
+    frequency: float = param("Hz", "its frequency", gt=0)
+    duration: float = param("s", "length of each run", gt=0)
+    fault_time: float = param("s", "time the fault starts", gt=0)
+    torque_offset: float = param("N*m", "offset of the torque-sensor fault")
+    current_gain: float = param("1", "gain of the current-sensor fault", gt=0)
+
+    def validate(self) -> list[str]:
+        return [] if self.fault_time < self.duration else ["fault_time: must lie before the end of the run"]
+
+    def errors(self, kind: str) -> Any:
+        """The :class:`controllers.ecu_effects.SensorErrors` of the fault ``kind`` (:data:`FAULT_KINDS`)."""
+        from controllers import ecu_effects as E
+
+        t = self.fault_time
+        fault = {
+            "torque_stuck": ("T_tb_s", {"stuck": 1.0}),
+            "torque_offset": ("T_tb_s", {"fault_offset": self.torque_offset}),
+            "motor_angle_lost": ("theta_m_s", {"fault_gain": 0.0}),
+            "current_gain": ("i_m_s", {"fault_gain": self.current_gain}),
+        }
+        if kind not in fault:
+            raise ValueError(f"unknown fault {kind!r}; known: {', '.join(FAULT_KINDS)}")
+        ch, change = fault[kind]
+        return E.errors(**{ch: dataclasses.replace(E.NO_ERROR, fault_time=t, **change)})
+
+
 @dataclass(frozen=True)
 class CompareScenario:
     laws: tuple = names("assist laws compared (the map is always among them)", registry.names)
@@ -141,6 +180,7 @@ class CompareScenario:
     chatter: Chatter
     robustness: Robustness
     monte_carlo: MonteCarlo
+    faults: Faults
     integration: Integration
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from controllers.design import Design
 from studies.compare import bench, score
 from studies.compare.compare import REFERENCE, Results, friction_width, result_at, torque_width
-from studies.compare.scenario import CompareScenario
+from studies.compare.scenario import FAULT_KINDS, CompareScenario
 
 
 @dataclass(frozen=True)
@@ -124,6 +124,21 @@ COLUMNS = (
         "deg",
     ),
     _c("stable_runs", "all runs finite, in the envelope", "", 1.0, "{}"),
+    _c("faults_detected", "sensor faults detected (of those injected)", "", 1.0, "{:.0f}"),
+    _c("fault_rate_ok", "no current step beyond the rate limit in any fault", "", 1.0, "{}"),
+    *(
+        col
+        for kind in FAULT_KINDS
+        for col in (
+            _c(f"fault_{kind}_detected", f"{kind.replace('_', ' ')}: detected", "", 1.0, "{:.0f}"),
+            _c(f"fault_{kind}_t_detect", f"{kind.replace('_', ' ')}: time to detect", "s", 1.0, "{:.3f}"),
+            _c(
+                f"fault_{kind}_di_step", f"{kind.replace('_', ' ')}: largest current step", "A", 1.0, "{:.1f}"
+            ),
+            _c(f"fault_{kind}_dT_tb", f"{kind.replace('_', ' ')}: torque transient", "N*m", 1.0, "{:.2f}"),
+            _c(f"fault_{kind}_stable", f"{kind.replace('_', ' ')}: stable", "", 1.0, "{}"),
+        )
+    ),
 )
 
 
@@ -351,6 +366,41 @@ def _weaves(g: Results, row: str) -> dict[str, Any]:
     return out
 
 
+def _faults(g: Results, row: str, sc: CompareScenario) -> dict[str, Any]:
+    """Per fault kind: detected, time to detect [s], largest current step [A] and whether it was
+    within the rate limit, the largest torsion-bar torque difference to the run without the fault
+    [N m] and stable; over the kinds ``faults_detected`` (how many), ``fault_rate_ok``."""
+    ref = result_at(g, row, "faults", (None,))
+    if ref is None:
+        return {}
+    out: dict[str, Any] = {}
+    detected, rate_ok = 0, True
+    runs = {c.point[0]: r for c, r in g.get((row, "faults"), [])}
+    for kind in FAULT_KINDS:
+        r = runs.get(kind)
+        if r is None:
+            continue
+        pre = f"fault_{kind}_"
+        out[pre + "stable"] = bool(r.ok and r.envelope_inside)
+        if not r.ok:
+            rate_ok = False
+            continue
+        m = r.metrics
+        out[pre + "detected"] = m["detected"]
+        out[pre + "t_detect"] = m["t_detect"]
+        out[pre + "di_step"] = m["di_step"]
+        rate_ok = rate_ok and bool(m["rate_ok"])
+        detected += int(m["detected"] == 1.0)
+        if ref.ok:
+            t = r.series["t"]
+            after = t >= sc.faults.fault_time
+            T_ref = np.interp(t[after], ref.series["t"], ref.series["T_tb"])
+            out[pre + "dT_tb"] = float(np.max(np.abs(r.series["T_tb"][after] - T_ref)))
+    out["faults_detected"] = float(detected)
+    out["fault_rate_ok"] = rate_ok
+    return out
+
+
 def summarise(g: Results, des: dict[str, Design], sc: CompareScenario) -> list[dict[str, Any]]:
     """One row per law (the reference last) with the table's quantities, SI."""
     out = []
@@ -363,7 +413,9 @@ def summarise(g: Results, des: dict[str, Design], sc: CompareScenario) -> list[d
         d.update(_vehicle(g, row, sc))
         d.update(_holds(g, row, sc))
         d.update(_weaves(g, row))
-        runs = [r for key, lst in g.items() if key[0] == row for _, r in lst]
+        d.update(_faults(g, row, sc))
+        # the faults are judged apart (_faults): their runs carry the injected failures
+        runs = [r for key, lst in g.items() if key[0] == row and key[1] != "faults" for _, r in lst]
         if row in des:
             for c in des[row].law.spec.counters:
                 d[f"count_{c.name}"] = float(sum(r.counters.get(c.name, 0.0) for r in runs if r.ok))
