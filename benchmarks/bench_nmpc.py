@@ -1,4 +1,4 @@
-"""Benchmark of the NMPC step (issue 10): the same closed-loop NMPC problem solved four ways.
+"""Benchmark of the NMPC step: the same closed-loop NMPC problem solved four ways.
 
 For each horizon N in (10, 20, 40), Ts = 1 ms, the default parameter set with the comparison's
 nominal sensor noise: a closed-loop run (1 Hz, 3 N m Lissajous on the 5 MN/m rack spring, the

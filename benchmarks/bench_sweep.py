@@ -1,4 +1,4 @@
-"""Speed-up of a sweep on 2 local workers and on a Dask LocalCluster of 2 workers (issue 11).
+"""Speed-up of a sweep on 2 local workers and on a Dask LocalCluster of 2 workers.
 
 The same 16-point sweep (Latin hypercube, seed 1, over the worm-mesh Coulomb coefficient
 and the yoke preload) runs four times through :func:`studies.sweep.run_sweep`, each into

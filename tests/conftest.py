@@ -1,4 +1,4 @@
-"""Shared fixtures of the analytic-check tests (DESIGN.md section 6)."""
+"""Shared fixtures of the analytic-check tests (docs/physics/index.md, checks the plant passes)."""
 
 from __future__ import annotations
 

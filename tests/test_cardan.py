@@ -1,4 +1,4 @@
-"""Cardan joints and the intermediate shaft against the closed forms of NOTES.md.
+"""Cardan joints and the intermediate shaft against the closed forms of docs/physics/cardan.md.
 
 Single joint (Seherr-Thoss et al. 2006): ``tan(psi) = tan(theta) / cos(b)``,
 ``dpsi/dtheta = cos(b) / (1 - sin(b)^2 cos(theta)^2)`` in ``[cos b, 1/cos b]``.

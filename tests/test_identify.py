@@ -2,7 +2,7 @@
 
 Each record is a simulation of a rig of :mod:`plant.rigs` (CVODES) with white noise added
 (:mod:`studies.identify.synthetic`); the truth is the parameter set that generated it, the
-fit starts from another set. Tolerances of issue 11: 5 % for the static LuGre values and
+fit starts from another set. Tolerances: 5 % for the static LuGre values and
 the motor, 20 % for sigma0 / sigma1; and the reported interval covers the truth.
 """
 

@@ -1,4 +1,5 @@
-"""The layering rule (DESIGN.md section 2), read from every import statement, also inside functions."""
+"""The layering rule (docs/architecture.md, the four layers), read from every import statement, also inside
+functions."""
 
 from __future__ import annotations
 

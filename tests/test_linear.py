@@ -1,4 +1,4 @@
-"""Linearisation, operating points and loop analysis (issue 4): checks against independent calculations."""
+"""Linearisation, operating points and loop analysis: checks against independent calculations."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Linear models against nonlinear simulation (issue 4): Bode in sliding, margins verdict in closed loop."""
+"""Linear models against nonlinear simulation: Bode in sliding, margins verdict in closed loop."""
 
 from __future__ import annotations
 

@@ -49,7 +49,7 @@ def _problems(tree: dict[str, Any]) -> list[str]:
 
 
 def test_default_set_loads_with_expected_si_values() -> None:
-    """The shipped set loads, and its unit-bearing values are in SI (DESIGN.md section 4)."""
+    """The shipped set loads, and its unit-bearing values are in SI (docs/physics/parameters.md)."""
     p = load_params()
     assert p.worm.gamma == pytest.approx(math.radians(10.0), rel=1e-15)
     assert p.worm.r_wg == pytest.approx(0.011, rel=1e-15)
@@ -168,7 +168,7 @@ def test_every_problem_is_reported_at_once(default_tree: dict[str, Any]) -> None
 
 
 def _self_locking_lead(mu: float, beta: float) -> float:
-    """Lead angle below which the worm wheel cannot back-drive the worm (NOTES.md).
+    """Lead angle below which the worm wheel cannot back-drive the worm (docs/physics/column.md, worm stage).
 
     Wheel driving, ``eta = (cos(an) - mu cot(l)) / (cos(an) + mu tan(l))`` is zero at
     ``tan(l) = mu / cos(an)``.
@@ -518,7 +518,8 @@ def test_angular_rate_for_the_map_rate_is_refused() -> None:
 
 
 # --- plausible ranges ---------------------------------------------------------------------------------
-# Ranges bracket the literature values of NOTES.md "Parameter sources" and DESIGN.md section 4:
+# Ranges bracket the literature values the shipped set cites (plant/params/default.toml,
+# docs/physics/parameters.md):
 # Parmar & Hung 2004 (J_sw 0.04 kg m^2, J_m 4.5e-4 kg m^2, k_t 0.0345 N m/A, R 0.035 ohm, L 90 uH),
 # Pang et al. 2005 (k_t 0.0533, R 0.1 ohm, L 100 uH), MathWorks systune example (k_tb 143 N m/rad,
 # J_sw 0.044), production worm ratios ~20.5, rack gain 43-50 mm/rev (r_p ~ 7-9 mm at 25 deg helix),

@@ -1,4 +1,4 @@
-"""Analytic checks of the assembled plant (DESIGN.md section 6).
+"""Analytic checks of the assembled plant (docs/physics/index.md, checks the plant passes).
 
 Static gains against a hand calculation of the lever and compliance chain, energy
 conservation with friction and damping off, the motor's no-load speed and stall
@@ -122,7 +122,7 @@ def test_rack_travel_per_steering_angle(torque_model: Model, default_params: Cep
     assert eq["x_r"] == pytest.approx(T / (G * k_ld), rel=1e-5)  # lever: F = T / G
     assert abs(eq["i_m"]) < 1e-9
     # the 1:1 Cardan pair: equal yoke angles up to the shaft twist, which joint 1 (ratio
-    # r = cos b / (1 - sin^2 b cos^2 theta), NOTES.md) scales by 1/r^2
+    # r = cos b / (1 - sin^2 b cos^2 theta), docs/physics/cardan.md) scales by 1/r^2
     b = p.intermediate_shaft.bend_u1
     r = math.cos(b) / (1.0 - math.sin(b) ** 2 * math.cos(eq["theta_u1"]) ** 2)
     assert eq["theta_u1"] - eq["theta_u2"] == pytest.approx(T / (p.intermediate_shaft.k * r**2), rel=1e-5)
@@ -140,7 +140,7 @@ def test_torsion_bar_torque_under_rack_load(angle_model: Model, default_params: 
         eq = static_equilibrium(angle_model, p, {"theta_ref": 0.0, "omega_ref": 0.0, "F_ld": F})
         x = {n: 0.0 for n in angle_model.state_names} | {k: v for k, v in eq.items()}
         _, y = angle_model.evaluate(x, {"theta_ref": 0.0, "omega_ref": 0.0, "F_ld": F}, p)
-        # joint torque ratios (NOTES.md) at the equilibrium yoke angles: 1:1 up to the twist
+        # joint torque ratios (docs/physics/cardan.md) at the equilibrium yoke angles: 1:1 up to the twist
         b1, b2 = p.intermediate_shaft.bend_u1, p.intermediate_shaft.bend_u2
         r1 = math.cos(b1) / (1.0 - math.sin(b1) ** 2 * math.cos(eq["theta_u1"]) ** 2)
         r2 = math.cos(b2) / (1.0 - math.sin(b2) ** 2 * math.cos(eq["theta_u2"]) ** 2)
@@ -363,7 +363,8 @@ def test_evaluate_equals_casadi_f(
 
 def test_available_voltage_never_inverts(default_params: CepsParams) -> None:
     """Beyond i = V_bat / R_supply the bridge has no voltage left: V_max -> 0, never negative,
-    so the saturation cannot invert and drive the current further (the 1e5 N m case of the issue)."""
+    so the saturation cannot invert and drive the current further (a driver torque of 1e5 N m,
+    far past the current limit, is the case that would expose an inversion)."""
     p, nm = default_params, default_params.numerics
     ps = p.power_stage
     i_zero = ps.V_bat / ps.R_supply  # [A] where the supply drop eats the battery voltage

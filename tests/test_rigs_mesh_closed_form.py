@@ -1,4 +1,4 @@
-"""Constant-mu efficiency of both meshes on the rigs equals the closed forms (issue 2).
+"""Constant-mu efficiency of both meshes on the rigs equals the closed forms (docs/physics/mesh.md).
 
 Constant mu: ``mu_c = mu_ba`` and ``sigma2 = 0`` in the mesh LuGre parameters, bearing
 and guide friction made negligible (``mu = 1e-4``). The closed forms are

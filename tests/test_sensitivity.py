@@ -44,7 +44,8 @@ def _local(result) -> dict[str, dict[str, float]]:
 
 
 def test_worm_efficiency_sensitivities_match_the_closed_form(worm_result, default_params) -> None:
-    """S = d ln(eta) / d ln(x) of the constant-mu closed form at mu = mu_ss(v_s) (DESIGN.md section 3)."""
+    """S = d ln(eta) / d ln(x) of the constant-mu closed form at mu = mu_ss(v_s) (docs/physics/mesh.md,
+    efficiency at constant friction)."""
     _, res = worm_result
     S = _local(res)
     w = default_params.worm

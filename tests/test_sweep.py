@@ -256,7 +256,7 @@ def test_bad_specs_name_the_key(tmp_path, edit, needle) -> None:
 
 
 def test_sweep_command_runs_a_study_per_point(tmp_path, capsys) -> None:
-    """Worm efficiency falls with the mesh friction, as the constant-mu closed form (DESIGN.md section 3)."""
+    """Worm efficiency falls with the mesh friction, as the constant-mu closed form (docs/physics/mesh.md)."""
     from studies.cli import main
 
     path = _spec(tmp_path, "grid", "", ", levels = 2")

@@ -317,7 +317,7 @@ def test_tyre_lag_drives_the_column_mode_when_friction_is_gone(p) -> None:
     The tyres' force lags the steering by ``sigma / u``; at 6 Hz that lag turns the aligning
     moment into a negatively damped spring and the column mode grows (``sigma`` = 0.5 m),
     while lag-free tyres (``sigma`` = 1 mm) leave it damped by the trail's swing. The parameter
-    set's friction damps it (the column's main damping; NOTES.md).
+    set's friction damps it (the column's main damping, docs/physics/friction.md).
     """
     m = ceps_model("angle", "vehicle")
 

@@ -6,7 +6,7 @@ file, :mod:`studies.standard.inverse_input`): angle port with the rig at
 rack spring/damper and friction scale as there, standard map in the loop (plant
 ZOH-discretised at the ECU rate with the discrete law, as the simulator runs it).
 
-Two linearisations, both reported (DESIGN.md: linear studies state their regime):
+Two linearisations, both reported (a linear study states the friction regime it linearises in):
 
 * ``rest`` -- presliding: every LuGre contact is the spring ``sigma0 N`` and damper
   ``(sigma1 + sigma2) N`` (bristles centred). Valid while the slip stays inside the
