@@ -38,7 +38,7 @@ from ceps_ctrl.params import array_param, choice, int_param, param
 from controllers.base import AssistLaw
 from plant import operating_points
 from plant.linear import assist_loop
-from plant.lumped_column import ColumnFriction, FrictionData
+from plant.lumped_column import ColumnFriction, FrictionData, loss_coefficients
 from plant.parameters import CepsParams
 
 
@@ -306,16 +306,23 @@ def gain(value: float, unit: str, source: str) -> dict[str, Any]:
 
 
 def friction_gains(f: ColumnFriction) -> dict[str, Any]:
-    """Report entries of the lumped column friction fitted to the design model."""
+    """Report entries of the lumped column friction: the Stribeck curve fitted to the design model,
+    the worm's lossy gear derived from its mesh (:mod:`plant.lumped_column`)."""
     src = "fit to the design model's sliding friction (plant.lumped_column.fit)"
-    return {
+    g = f.gear
+    eff = "the worm mesh's efficiencies (plant.lumped_column.worm_efficiencies)"
+    entries = {
         "T_c": gain(f.T_c, "N*m", src),
         "T_s": gain(f.T_s, "N*m", src),
         "omega_s": gain(f.omega_s, "rad/s", src),
         "b": gain(f.b, "N*m*s/rad", src),
-        "k_L": gain(f.k_L, "1", src + ", loaded points"),
-        "T_a0": gain(f.T_a0, "N*m", src + ", loaded points"),
     }
+    for tag, mu in (("", g.mu_c), ("_rest", g.mu_ba)):
+        c_f, c_b = loss_coefficients(mu, g)
+        entries[f"c_f{tag}"] = gain(c_f, "1", f"1 - eta_f of {eff} at mu = {mu:g}")
+        entries[f"c_b{tag}"] = gain(c_b, "1", f"1 / eta_b - 1 of {eff} at mu = {mu:g}")
+    entries["T_pre"] = gain(g.mu_c * g.lever * g.N_pre, "N*m", "the mesh preload's loss mu_c K N_pre")
+    return entries
 
 
 def friction_data(d: FrictionData) -> dict[str, Any]:

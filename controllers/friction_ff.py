@@ -1,14 +1,18 @@
-"""Static friction feedforward: Coulomb, Stribeck, viscous and load-dependent friction of the column path.
+"""Static friction feedforward: Coulomb, Stribeck, viscous friction and the worm's power-flow-dependent loss.
 
 The law compensates a fraction of the lumped column friction's static curve
-(:mod:`plant.lumped_column`, fitted to the design model) from the estimated column speed
+(:mod:`plant.lumped_column`: fitted to the design model, the worm a lossy gear) from the column speed
 ``w = omega_m / n_w`` (the map's filtered motor speed), the sign smoothed as ``tanh(w / w_0)``
 so that speed noise at standstill does not make it chatter::
 
-    T_fc = kappa (tanh(w / w_0) (g(w) + L(T_boost)) + b w)
+    s    = tanh(w / w_0)
+    T_fc = kappa (s (g(w) + L(T_boost, w, s)) + b w)
     T_column = T_boost + T_damp + T_ic + T_td + T_fc                    (production compensators)
 
-with ``L`` the load part, its clip smooth of width ``w_0 T_c``.
+with ``L`` the worm's lossy-gear load part (:func:`plant.lumped_column.gear_loss`): the loss of the
+assist ``T_boost`` the worm transmits, with the forward coefficient while the motor drives the
+column (``T_boost w > 0``) and the backward one while the column back-drives the motor, the power
+flow's sign and the clip smooth of width ``w_0 T_c``.
 
 **Design** (:func:`design`): the friction fit on the design model; the sign's smoothing speed
 ``w_0`` is the smallest candidate (not below ``noise_factor`` times the column-speed noise of the
@@ -152,7 +156,7 @@ def design(
 
 SPEC = LawSpec(
     name="static",
-    title="static Coulomb, Stribeck, viscous and load-dependent friction feedforward",
+    title="static Coulomb, Stribeck, viscous and power-flow-dependent worm friction feedforward",
     param_cls=StaticFFParams,
     build=static_ff,
     design=design,

@@ -16,7 +16,7 @@
   form on the column speed ``w = omega_ww``::
 
       z'  = w - sigma0 |w| z / g(w)
-      T_f = sigma0 z + sigma1(w) z' + b w + L(T_a) sigma0 z / g(w),   T_a = r_m k_t i_m
+      T_f = sigma0 z + sigma1(w) z' + b w + L(T_a, w, zeta) zeta,   T_a = r_m k_t i_m
 
   entering the column as the rack force ``F = F_hat + k_rack G (theta_ww - theta_ww,0) +
   kappa_pred T_f / G`` (``G`` the rack's ratio to the column, so ``G F`` is the column torque;
@@ -288,7 +288,8 @@ def _stage_pack(st: Structure) -> _Pack:
     for name, c in zip(MATRICES, st.constants, strict=True):
         q.add(name, sum(v is None for v in c))
     for name, r in (
-        ("G", 1), ("r_m", 1), ("k_t", 1), ("T_drv", 1), ("F", 1), ("V_max", 1), ("lugre", 7), ("load", 3),
+        ("G", 1), ("r_m", 1), ("k_t", 1), ("T_drv", 1), ("F", 1), ("V_max", 1), ("lugre", 7),
+        ("load", len(lumped_column.GEAR_FIELDS) + 1),
         ("w_eps", 1), ("sw", 3), ("lim", 2), ("k_rack", 1), ("theta0", 1), ("kappa_f", 1),
     ):  # fmt: skip
         q.add(name, r)
@@ -321,8 +322,9 @@ def _element(v: Any) -> tuple[ColumnFriction, Presliding, Any]:
     """The lumped column element (:mod:`plant.lumped_column`) and its load term's smoothing [N m] from
     the ``q`` view."""
     L, ld = v["lugre"], v["load"]
-    fr = ColumnFriction(T_c=L[0], T_s=L[1], omega_s=L[2], b=L[6], k_L=ld[0], T_a0=ld[1])
-    return fr, Presliding(sigma0=L[3], sigma1=L[4], omega_d=L[5]), ld[2]
+    n = len(lumped_column.GEAR_FIELDS)
+    fr = ColumnFriction(T_c=L[0], T_s=L[1], omega_s=L[2], b=L[6], gear=lumped_column.gear_of(ld[:n]))
+    return fr, Presliding(sigma0=L[3], sigma1=L[4], omega_d=L[5]), ld[n]
 
 
 def lumped_friction(z: Any, w: Any, i_m: Any, v: dict[str, Any]) -> tuple[Any, Any]:
@@ -470,7 +472,7 @@ def stage_data(p: NMPCParams, st: Structure, lin: list[Any], T_drv: Any, F: Any,
     parts += [
         G, r_m, k_t, T_drv, F, V,
         ca.vertcat(f.T_c, f.T_s, f.omega_s, pre.sigma0, pre.sigma1, pre.omega_d, f.b),
-        ca.vertcat(f.k_L, f.T_a0, t.estimation.omega_eps * f.T_c),
+        ca.vertcat(*lumped_column.gear_values(f.gear), t.estimation.omega_eps * f.T_c),
         t.estimation.omega_eps,
         ca.vertcat(ca.sqrt(w.w_T), ca.sqrt(w.w_i), ca.sqrt(w.w_di)),
         ca.vertcat(t.limits.i_max, t.limits.di_max / p.map.sample_rate),

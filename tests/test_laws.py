@@ -147,4 +147,7 @@ def test_bristle_observer_forgets_a_wrong_initial_state_at_the_lugre_rate(built)
     below = np.flatnonzero(dT > 0.05 * prm.friction.T_c)
     t_conv = (below[-1] + 1) * Ts
     assert t_conv < 0.4 * len(dT) * Ts  # it converged within the run
-    assert t_conv == pytest.approx(g_w / (el.sigma0 * w) * math.log(dT[0] / (0.05 * fr.T_c)), rel=0.3)
+    # the settled exponential from k0 on, extrapolated to the threshold (dT[0] carries the
+    # presliding damper's first-sample spike sigma1 dz', not the spring's difference)
+    t_exp = k0 * Ts + g_w / (el.sigma0 * w) * math.log(dT[k0] / (0.05 * fr.T_c))
+    assert t_conv == pytest.approx(t_exp, abs=2 * Ts)

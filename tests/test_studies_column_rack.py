@@ -60,7 +60,7 @@ def _fit(om, T):
 def test_column_friction_fit_recovers_generating_parameters(plant):
     sc = column_friction.STUDY.scenario({"speeds": 13})
     d = column_friction.sweep(plant, sc, show=False)
-    fit = column_friction.fit_lumped(d["omega_m"], d["T_fric"])
+    fit = column_friction.fit_lumped(d["omega_m"], d["T_fric"], plant)
     # the generating parameters, by hand from the parameter set: worm mesh at preload
     w = plant.worm
     f = w.mesh.friction

@@ -36,7 +36,7 @@ from ceps_ctrl import lugre
 from ceps_ctrl.params import int_param, param
 from plant import rigs
 from plant.ceps import contacts, state_scales
-from plant.lumped_column import ColumnFriction, curve
+from plant.lumped_column import ColumnFriction, curve, lossy_gear
 from studies.standard._gear_efficiency import SteadyRun
 from studies.standard._rigsim import RigIntegration, run_cases, simulate_rig, steady_mean
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
@@ -123,12 +123,12 @@ def mesh_targets(plant: Any) -> dict[str, float]:
     return {"T_c": f.mu_c * lever, "T_s": f.mu_ba * lever, "omega_s": f.v_sb * np.cos(w.gamma) / w.r_wg}
 
 
-def fit_lumped(omega: np.ndarray, T: np.ndarray) -> ColumnFriction:
+def fit_lumped(omega: np.ndarray, T: np.ndarray, plant: Any) -> ColumnFriction:
     """The torque-form LuGre steady state fitted to ``T`` [N m] over ``omega`` [rad/s]
     (:func:`ceps_ctrl.lugre.fit_steady_state`), as a :class:`plant.lumped_column.ColumnFriction`
-    without load dependence."""
+    with the plant's worm as its lossy gear (no load here, so the gear adds nothing)."""
     T_c, T_s, w_s, b = lugre.fit_steady_state(omega, T)
-    return ColumnFriction(T_c=T_c, T_s=T_s, omega_s=w_s, b=b, k_L=0.0, T_a0=0.0)
+    return ColumnFriction(T_c=T_c, T_s=T_s, omega_s=w_s, b=b, gear=lossy_gear(plant))
 
 
 def sweep(plant: Any, sc: ColumnFrictionScenario, jobs: int = 1, show: bool = True) -> dict[str, np.ndarray]:
@@ -145,8 +145,8 @@ def run(ctx: StudyContext) -> StudyResult:
 
     sc, plant = ctx.scenario, ctx.plant
     d = sweep(plant, sc, ctx.jobs, ctx.progress)
-    fit = fit_lumped(d["omega_m"], d["T_fric"])
-    ref = fit_lumped(d["omega_m"], d["T_hand"])
+    fit = fit_lumped(d["omega_m"], d["T_fric"], plant)
+    ref = fit_lumped(d["omega_m"], d["T_hand"], plant)
     tgt = mesh_targets(plant)
     d["T_fit"] = curve(d["omega_m"], fit)
     fig, ax = plt.subplots(figsize=(7, 4.5))
