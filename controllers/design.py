@@ -354,6 +354,21 @@ def hunting(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> dict[str, Any]:
     Returns the median swing [rad] of the last window of each phase, its ratio
     to the window before [1], and ``sustained`` (docstring of :class:`HuntingCheck`).
     """
+    ts = hunting_run(p, law, chk)
+    t, th, om = ts.t, ts["theta_sw"], ts["omega_sw"]
+    out: dict[str, Any] = {}
+    sustained = False
+    for phase, end in (("hands_off", chk.t_hold), ("hold", chk.duration)):
+        o = oscillation.sustained(t, th, om, end, chk.window, chk.lc_angle, chk.decay)
+        out[f"{phase}_residual"], out[f"{phase}_ratio"] = o.amplitude, o.ratio
+        sustained = sustained or o.sustained
+    out["sustained"] = bool(sustained)
+    return out
+
+
+def hunting_run(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> Any:
+    """The :class:`HuntingCheck`'s run on its design model with ``law`` in the loop: its time series
+    (plant outputs and the law's, ``ctrl.<name>``)."""
     from ceps_ctrl.closed_loop import SimOptions, cached_loop
     from plant.ceps import design_model, state_scales
     from plant.sensors import channels
@@ -379,15 +394,7 @@ def hunting(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> dict[str, Any]:
         x_scale=m.vector("state", state_scales(pp, m)),
         label=f"hunting check {law.name}",
     )
-    t, th, om = ts.t, ts["theta_sw"], ts["omega_sw"]
-    out: dict[str, Any] = {}
-    sustained = False
-    for phase, end in (("hands_off", chk.t_hold), ("hold", chk.duration)):
-        o = oscillation.sustained(t, th, om, end, chk.window, chk.lc_angle, chk.decay)
-        out[f"{phase}_residual"], out[f"{phase}_ratio"] = o.amplitude, o.ratio
-        sustained = sustained or o.sustained
-    out["sustained"] = bool(sustained)
-    return out
+    return ts
 
 
 def smoothest_needed(

@@ -1,154 +1,310 @@
-"""LuGre model-based friction compensation with a bristle-state observer (Canudas de Wit et al. 1995).
+"""LuGre friction compensation with the corrected bristle observer of Canudas de Wit, Olsson, Astrom and
+Lischinsky (IEEE TAC 40(3), 1995): law ``lugre``.
 
 The column path's friction is the lumped LuGre element at the column in torque form
-(:mod:`plant.lumped_column`), its bristle state ``z`` [rad] observed from the column speed
-estimated from the motor angle, ``w = omega_m / n_w``. Per ECU sample, with ``w`` held over
-``T_s`` the bristle update is exact (:func:`plant.lumped_column.bristle_step`, unconditionally
-stable)::
+(:mod:`plant.lumped_column`, the worm a lossy gear). Its bristle state is observed as in the
+paper's friction observer, the model's bristle dynamics plus a correction driven by an error
+signal::
 
-    z[k+1] = z_ss + (z[k] - z_ss) exp(-sigma0 |w| T_s / g(w)),   z_ss = g(w) sign(w) / sigma0
-    z'     = (z[k+1] - z[k]) / T_s
-    T_f    = sigma0 z[k+1] + sigma1(w) z' + b w + L(T_a) sigma0 z[k+1] / g(w)
+    z_hat' = w - sigma0 |w| z_hat / g(w) + k_z e
+    T_f    = sigma0 z_hat + sigma1(w) z_hat' + b w + L(T_boost, w, zeta) zeta,   zeta = sigma0 z_hat / g(w)
 
-so that in steady sliding ``T_f`` is exactly the static curve of :mod:`controllers.friction_ff`.
-The law adds ``T_fc = kappa T_f`` to the column command of the production compensators. In
-steady sliding ``z`` converges to its steady value with the time constant ``g / (sigma0 |w|)``
-from any initial state.
+**The error signal** is the column's torque balance on the design model's rigid column (inertia
+``J_c``, :func:`plant.lumped_column.column_inertia`): what the torsion bar and the motor put on the
+column less its inertia torque and the observed friction, less a low-passed estimate ``T_L`` of the
+rest (the rack load, which the measurements cannot tell from friction at standstill)::
 
-**Design** (:func:`design`): the friction fit on the design model; the observer's presliding
-angle starts at the plant's (``T_s`` over the contacts' presliding springs at the column) and
-grows through the tuning's candidates until the law does not hunt on the design model; then
-``kappa`` is lowered while the margins fail.
+    T_a   = n_w k_t i_m_s                                    motor torque at the column (measured current)
+    a     = alpha_f / n_w                                    column acceleration from the motor angle
+                                                             (the production compensators' filtered one)
+    T_r   = F(s) (T_tb_s + T_a - T_f)                        the same low-pass F (f_acc) as the acceleration's
+    e     = T_r - J_c a - T_L
+    T_L'  = omega_L e                                        load estimate (first order, bandwidth omega_L)
+
+so ``e = F(s) s / (s + omega_L) (T_f,true - T_f)`` plus noise and the load's change faster than
+``omega_L``. Per ECU sample (``T_s``) the model's bristle step is exact
+(:func:`plant.lumped_column.bristle_step`), the correction ``k_z T_s e`` is added, and the estimate is
+kept in the bristle's reach ``|z_hat| <= g(w) / sigma0`` (a projection on a set that holds the true
+state: it never moves the estimate away from it).
+
+**Passivity condition** (the paper's Lemma and its friction-compensation theorem). The observer
+error ``z~ = z - z_hat`` obeys ``z~' = -sigma0 |w| / g(w) z~ - k_z e``: the map from ``-k_z e`` to
+``z~`` is passive with the storage ``z~^2 / 2`` (the bristle dissipates ``sigma0 |w| z~^2 / g``).
+The error signal is the friction error ``sigma0 z~ + sigma1 z~'`` through a linear system, so the
+error loop is a passive block in feedback with
+
+    H(s) = (sigma1 s + sigma0) F(s) s / (s + omega_L),    F(s) = a / (s + a),  a = 2 pi f_acc
+
+and the paper's condition is that ``H`` be positive real (Re H(jw) >= 0 for every w): then ``z~``
+converges for any ``k_z > 0``. Here
+
+    Re H(jw) |(jw + a)(jw + omega_L)|^2 / (a w^2) = sigma1 w^2 + sigma0 (a + omega_L) - sigma1 a omega_L
+
+so ``H`` is positive real if and only if ``sigma0 (a + omega_L) >= sigma1 a omega_L``: the load
+estimate may be no faster than ``omega_L,max = sigma0 a / (sigma1 a - sigma0)`` (any when ``sigma1 a
+<= sigma0``). The design checks it and reports ``c = sigma0 (a + omega_L) / (sigma1 a omega_L)``
+(``>= 1`` passes).
+
+**Monitor and fallback** (:mod:`controllers.degrade`): the statistic is ``(e / e_max)^2``; on a trip the
+command blends to the standard map's within the current-rate limit.
+
+**Design** (:func:`design`): the friction fit and the presliding angle of the open-loop law
+(:mod:`controllers.lugre_ff`); ``omega_L`` the tuning's share of ``omega_L,max``; ``k_z`` so that in
+stick the correction relaxes the bristle error at the tuning's rate ``f_z``, ``k_z sigma0 = 2 pi f_z``
+(``e`` is ``sigma0 z~`` there); ``e_max`` the tuning's factor times the largest ``|e|`` of the
+hunting check on the design model with the law in the loop (hold, release, small torque: the
+residual the law sees when nothing is wrong); then ``kappa`` lowered while the margins fail.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from ceps_ctrl import ops
+from ceps_ctrl import params as P
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
-from ceps_ctrl.params import array_param, param
+from ceps_ctrl.params import param
+from controllers import degrade, lugre_ff, production
 from controllers import design as bench_design
-from controllers import friction_ff, production
 from controllers import standard_map as SM
-from controllers.base import AssistLaw, Convergence, LawSpec, Tuning
+from controllers.base import SENSOR_CHANNELS, AssistLaw, Convergence, LawSpec, Tuning
+from controllers.lugre_ff import LuGreCompensation, LuGreTuning
 from controllers.production import Compensators, production_terms
 from plant import lumped_column
 from plant.lumped_column import ColumnFriction, Presliding
 
-STATES = production.STATES + (Signal("z", "rad", "observed lumped bristle state at the column"),)
-OUTPUTS = friction_ff.OUTPUTS + (Signal("T_f_hat", "N*m", "observed column friction"),)
-
-
-@dataclass(frozen=True)
-class LuGreCompensation:
-    kappa: float = param(
-        "1", "fraction of the observed friction compensated", ge=0, le=1.5, typical=(0.0, 1.0)
+INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in ("T_tb_s", "i_m_s", "theta_m_s", "v_veh_s"))
+STATES = (
+    production.STATES
+    + (
+        Signal("z", "rad", "observed lumped bristle state at the column"),
+        Signal("T_r", "N*m", "low-passed torque balance of torsion bar, motor and observed friction"),
+        Signal("T_L", "N*m", "low-passed estimate of the rest of the balance (the rack load)"),
+        Signal("T_f_prev", "N*m", "the last sample's observed friction"),
     )
-    load_eps: float = param("N*m", "smoothing width of the load term's clip", gt=0, typical=(1e-3, 1.0))
+    + degrade.STATES
+)
+OUTPUTS = (
+    lugre_ff.OUTPUTS
+    + (
+        Signal("e_obs", "N*m", "the observer's error signal (torque-balance residual)"),
+        Signal("T_L_hat", "N*m", "the load estimate of the residual"),
+        Signal("i_law", "A", "the law's own current target before the fallback blend"),
+    )
+    + degrade.OUTPUTS
+)
 
 
 @dataclass(frozen=True)
-class LuGreParams:
+class Correction:
+    """The observer's error signal and correction (module docstring)."""
+
+    J_c: float = param("kg*m^2", "column inertia of the design model", gt=0, typical=(1e-3, 1.0))
+    k_z: float = param("rad/(N*m*s)", "correction gain", ge=0, typical=(0.0, 1.0))
+    omega_L: float = param("rad/s", "bandwidth of the load estimate", gt=0, typical=(0.1, 1e3))
+    e_max: float = param("N*m", "residual bound of the monitor's statistic (e / e_max)^2", gt=0)
+
+
+@dataclass(frozen=True)
+class ObserverParams:
     map: SM.StandardMapParams
     compensators: Compensators
     friction: ColumnFriction
     presliding: Presliding
     compensation: LuGreCompensation
+    correction: Correction
+    fallback: degrade.Fallback
 
 
 @dataclass(frozen=True)
-class LuGreTuning:
-    """The LuGre law's design tuning (``controllers/params/lugre.toml``)."""
+class CorrectionTuning:
+    """How the design chooses the correction (module docstring)."""
 
-    kappa: float = param(
-        "1", "fraction of the observed friction compensated", ge=0, le=1.5, typical=(0.0, 1.0)
+    f_z: float = param("Hz", "rate at which the correction relaxes the bristle error in stick", gt=0,
+                       typical=(0.1, 100.0))  # fmt: skip
+    load_share: float = param(
+        "1", "the load estimate's bandwidth as a share of the largest the passivity condition allows",
+        gt=0, le=1,
+    )  # fmt: skip
+    omega_L_max: float = param(
+        "rad/s", "the load estimate's bandwidth at most (where the passivity condition allows any)", gt=0
     )
-    zeta: float = param(
-        "1", "damping ratio of the presliding spring on the column inertia", ge=0, typical=(0.1, 2.0)
-    )
-    load_eps: float = param("N*m", "smoothing width of the load term's clip", gt=0, typical=(1e-3, 1.0))
-    theta_pre_candidates: tuple = array_param(
-        "rad", "presliding angles T_s / sigma0 tried from the plant's up until the law does not hunt", gt=0
-    )
-    smoothing_factor: float = param(
-        "1",
-        "robustness factor on the first candidate without hunting (the design model's hunting "
-        "boundary lies below the full plant's)",
-        ge=1,
-        typical=(1.0, 5.0),
-    )
+    e_factor: float = param(
+        "1", "e_max over the largest residual of the hunting check on the design model", gt=1,
+        typical=(1.2, 10.0),
+    )  # fmt: skip
 
 
-def update(xc: Vars, m: Vars, p: LuGreParams) -> tuple[dict, dict]:
+@dataclass(frozen=True)
+class ObserverTuning(LuGreTuning):
+    """The corrected LuGre law's design tuning (``controllers/params/lugre.toml``): the open-loop law's
+    fields, the correction's and the fallback's."""
+
+    correction: CorrectionTuning
+    fallback: degrade.Fallback
+
+
+def residual(xc: Vars, m: Vars, t: production.ProductionTerms, p: ObserverParams) -> tuple[Any, Any]:
+    """``(T_r[k+1], e)`` [N m]: the low-passed torque balance and the error signal (module docstring)."""
+    mp, c = p.map, p.correction
+    Ts = 1.0 / mp.sample_rate
+    l_r = SM.first_order_gain(p.compensators.inertia.f_acc, Ts)
+    T_a = mp.n_w * mp.k_t * m.i_m_s
+    T_r = xc.T_r + l_r * (m.T_tb_s + T_a - xc.T_f_prev - xc.T_r)
+    a = t.nxt["alpha_f"] / mp.n_w
+    return T_r, T_r - c.J_c * a - xc.T_L
+
+
+def update(xc: Vars, m: Vars, p: ObserverParams) -> tuple[dict, dict]:
     """One ECU step (module docstring)."""
     t = production_terms(xc, m, p.map, p.compensators)
-    Ts = 1.0 / p.map.sample_rate
-    f, pre, c = p.friction, p.presliding, p.compensation
-    w = t.map.omega_m / p.map.n_w
-    z_next = lumped_column.bristle_step(xc.z, w, Ts, f, pre)
-    T_f = lumped_column.torque(z_next, (z_next - xc.z) / Ts, w, t.map.T_boost, f, pre, c.load_eps)
-    T_fc = c.kappa * T_f
+    mp, c, f, pre, comp = p.map, p.correction, p.friction, p.presliding, p.compensation
+    Ts = 1.0 / mp.sample_rate
+    w = t.map.omega_m / mp.n_w
+    T_r, e = residual(xc, m, t, p)
+    T_L = xc.T_L + (1.0 - ops.exp(-c.omega_L * Ts)) * e
+    z_max = lumped_column.stribeck(w, f) / pre.sigma0
+    z_model = lumped_column.bristle_step(xc.z, w, Ts, f, pre)
+    z_next = ops.fmin(ops.fmax(z_model + c.k_z * Ts * e, -z_max), z_max)
+    T_f = lumped_column.torque(z_next, (z_next - xc.z) / Ts, w, t.map.T_boost, f, pre, comp.load_eps)
+    T_fc = comp.kappa * T_f
+    cmd = SM.command(t.T_column + T_fc, mp)
+    i_map = SM.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
+    r = (e / c.e_max) ** 2
+    d_next, d_out, i_tgt = degrade.step(xc, r, 0.0, cmd["i_tgt"], i_map, p.fallback, mp.di_max, Ts)
     out = {
-        **SM.command(t.T_column + T_fc, p.map),
-        "T_ic": t.T_ic,
-        "T_td": t.T_td,
-        "T_fc": T_fc,
-        "T_f_hat": T_f,
-    }
-    return {**t.nxt, "z": z_next}, out
+        "i_tgt": i_tgt, "T_assist": cmd["T_assist"], "T_ic": t.T_ic, "T_td": t.T_td, "T_fc": T_fc,
+        "T_f_hat": T_f, "e_obs": e, "T_L_hat": T_L, "i_law": cmd["i_tgt"], **d_out,
+    }  # fmt: skip
+    return {**t.nxt, "z": z_next, "T_r": T_r, "T_L": T_L, "T_f_prev": T_f, **d_next}, out
 
 
-def lugre_observer(params: LuGreParams) -> DiscreteModel:
-    return SM.map_law_model("lugre_observer", STATES, OUTPUTS, LuGreParams, update, params.map, params)
+def lugre_observer(params: ObserverParams) -> DiscreteModel:
+    return DiscreteModel(
+        name="lugre_observer",
+        states=STATES,
+        inputs=INPUTS,
+        outputs=OUTPUTS,
+        param_cls=ObserverParams,
+        update=update,
+        Ts=1.0 / params.map.sample_rate,
+        structure={"table": repr(P.array_shape(params.map.boost.T_assist))},
+        concrete=params,
+    )
+
+
+def initial_state(params: ObserverParams) -> dict[str, float]:
+    """The fallback's initial state (the law in command); every other state at zero."""
+    return degrade.initial()
+
+
+# ------------------------------------------------------------------------------------ design
+def passivity(pre: Presliding, f_acc: float, omega_L: float) -> float:
+    """The paper's condition on ``H(s) = (sigma1 s + sigma0) F(s) s / (s + omega_L)`` (module docstring)
+    as the ratio ``c = sigma0 (a + omega_L) / (sigma1 a omega_L)`` [1], ``a = 2 pi f_acc``: ``H`` is
+    positive real if and only if ``c >= 1`` (inf without presliding damping)."""
+    a = 2.0 * math.pi * f_acc
+    den = pre.sigma1 * a * omega_L
+    return math.inf if den == 0 else pre.sigma0 * (a + omega_L) / den
+
+
+def largest_load_bandwidth(pre: Presliding, f_acc: float) -> float:
+    """``omega_L,max = sigma0 a / (sigma1 a - sigma0)`` [rad/s], inf when ``sigma1 a <= sigma0`` (module
+    docstring)."""
+    a = 2.0 * math.pi * f_acc
+    excess = pre.sigma1 * a - pre.sigma0
+    return math.inf if excess <= 0 else pre.sigma0 * a / excess
+
+
+def positive_real_min(pre: Presliding, f_acc: float, omega_L: float, n: int = 2001) -> float:
+    """``min_w Re H(jw) / |H(jw)|`` [1] on a log grid from 1e-3 to 1e3 times the corner frequencies:
+    the condition checked on the transfer function itself (>= 0 when ``H`` is positive real)."""
+    a = 2.0 * math.pi * f_acc
+    corners = [a, omega_L, pre.sigma0 / max(pre.sigma1, 1e-300)]
+    w = np.geomspace(1e-3 * min(corners), 1e3 * max(corners), n)
+    s = 1j * w
+    H = (pre.sigma1 * s + pre.sigma0) * a / (s + a) * s / (s + omega_L)
+    return float(np.min(H.real / np.abs(H)))
+
+
+def correction(pre: Presliding, J_c: float, f_acc: float, ct: CorrectionTuning, e_max: float) -> Correction:
+    """The correction for the presliding element ``pre``, the column inertia ``J_c`` [kg m^2] and the
+    residual's filter ``f_acc`` [Hz] (module docstring): ``k_z sigma0 = 2 pi f_z``, ``omega_L`` the
+    tuning's share of the passivity condition's bound (at most ``omega_L_max``), ``e_max`` [N m] given."""
+    omega_L = min(ct.omega_L_max, ct.load_share * largest_load_bandwidth(pre, f_acc))
+    return Correction(J_c=J_c, k_z=2.0 * math.pi * ct.f_z / pre.sigma0, omega_L=omega_L, e_max=e_max)
+
+
+def residual_peak(p: Any, bench: bench_design.DesignOptions, law: AssistLaw) -> float:
+    """The largest ``|e|`` [N m] of the hunting check's run on its design model
+    (:func:`controllers.design.hunting_run`, the law in the loop), after the first sample."""
+    ts = bench_design.hunting_run(p, law, bench.hunting)
+    return float(np.max(np.abs(np.asarray(ts["ctrl.e_obs"])[1:])))
 
 
 def design(
-    p: Any, bench: bench_design.DesignOptions, tuning: LuGreTuning, base: SM.StandardMapParams | None = None
+    p: Any,
+    bench: bench_design.DesignOptions,
+    tuning: ObserverTuning,
+    base: SM.StandardMapParams | None = None,
 ) -> bench_design.Design:
-    """LuGre observer compensation (module docstring)."""
+    """The corrected LuGre observer compensation (module docstring)."""
     prod = production.design(p, bench, None, base)
     mp, comp = prod.params.map, prod.params.compensators
     ff = bench.friction_fit
     friction, data = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
-    d = tuning
-    plant_pre = lumped_column.presliding(p, friction, d.zeta)
+    d, ct = tuning, tuning.correction
     J_c = lumped_column.column_inertia(p)
-    th_plant = friction.T_s / plant_pre.sigma0
+    f_acc = comp.inertia.f_acc
 
-    def make(kappa: float, pre: Presliding) -> AssistLaw:
-        return SPEC.law(
-            LuGreParams(mp, comp, friction, pre, LuGreCompensation(kappa=kappa, load_eps=d.load_eps))
-        )
+    def make(kappa: float, pre: Presliding, e_max: float, fb: degrade.Fallback) -> AssistLaw:
+        c = LuGreCompensation(kappa=kappa, load_eps=d.load_eps)
+        corr = correction(pre, J_c, f_acc, ct, e_max)
+        return SPEC.law(ObserverParams(mp, comp, friction, pre, c, corr, fb))
 
-    def make_th(th: float) -> AssistLaw:
-        pre = plant_pre if th == th_plant else lumped_column.presliding_at_angle(friction, th, J_c, d.zeta)
-        return make(d.kappa, pre)
-
-    cands = tuple(sorted({th_plant, *(t for t in d.theta_pre_candidates if t > th_plant)}))
-    found, th, smooth_tried = bench_design.smoothest_needed(p, bench, make_th, cands, d.smoothing_factor)
-    pre = found.params.presliding
-    the_law, s, tried = bench_design.lower_until_safe(p, bench, lambda k: make(k, pre), d.kappa)
-    src = (
-        "the contacts' presliding springs at the column"
-        if th == th_plant
-        else f"T_s / theta_pre, theta_pre = {th:g} rad: {d.smoothing_factor:g} x the smallest candidate "
-        f"without hunting on the {bench.hunting.model} design model"
+    # before e_max is known the monitor sees (e / inf)^2 = 0: the residual is measured untripped
+    pre, th, th_plant, smooth_tried = lugre_ff.presliding_search(
+        p, bench, d, friction, lambda pr: make(d.kappa, pr, math.inf, d.fallback)
     )
+    e_peak = residual_peak(p, bench, make(d.kappa, pre, math.inf, d.fallback))
+    e_max = ct.e_factor * e_peak
+    the_law, s, tried = bench_design.lower_until_safe(
+        p, bench, lambda k: make(k, pre, e_max, d.fallback), d.kappa
+    )
+    c = the_law.params.correction
+    cond = passivity(pre, f_acc, c.omega_L)
+    pr_min = positive_real_min(pre, f_acc, c.omega_L)
+    gain = bench_design.gain
     gains = {
         **prod.report["gains"],
         **bench_design.friction_gains(friction),
-        "sigma0": bench_design.gain(pre.sigma0, "N*m/rad", src),
-        "sigma1": bench_design.gain(pre.sigma1, "N*m*s/rad", f"2 zeta sqrt(sigma0 J_c), zeta = {d.zeta:g}"),
-        "omega_d": bench_design.gain(pre.omega_d, "rad/s", "min(omega_s, passivity bound / 2)"),
-        "kappa": bench_design.gain(
-            the_law.params.compensation.kappa, "1", bench_design.kappa_source(d.kappa, tried)
+        **lugre_ff.presliding_gains(pre, th, th_plant, d, bench),
+        "kappa": gain(the_law.params.compensation.kappa, "1", bench_design.kappa_source(d.kappa, tried)),
+        "J_c": gain(J_c, "kg*m^2", "the two-inertia design model's column inertia"),
+        "k_z": gain(c.k_z, "rad/(N*m*s)", f"k_z sigma0 = 2 pi f_z, f_z = {ct.f_z:g} Hz (lugre.toml)"),
+        "omega_L": gain(
+            c.omega_L, "rad/s",
+            f"min(omega_L_max, {ct.load_share:g} x the passivity condition's bound "
+            f"{largest_load_bandwidth(pre, f_acc):.4g} rad/s)",
         ),
-    }
+        "e_max": gain(
+            e_max, "N*m", f"{ct.e_factor:g} x the largest |e| of the hunting check ({e_peak:.4g} N m)"
+        ),
+    }  # fmt: skip
     report = {
         "law": "lugre", "gains": gains, "friction_data": bench_design.friction_data(data),
+        "passivity": {
+            "condition": "sigma0 (a + omega_L) >= sigma1 a omega_L, a = 2 pi f_acc "
+            "(H(s) = (sigma1 s + sigma0) a / (s + a) s / (s + omega_L) positive real)",
+            "ratio": cond, "pass": bool(cond >= 1.0), "min_Re_H_over_abs_H": pr_min,
+        },
         "tuned_on": bench_design.tuned_on(
-            "controllers/params/lugre.toml (kappa, presliding damping, smoothing)"
+            "controllers/params/lugre.toml (kappa, presliding damping, smoothing, correction rate, load "
+            "share, residual factor, fallback)"
         ),
         "smoothing": "presliding angle theta_pre [rad]", "smoothing_tried": smooth_tried,
         "tunings_tried": tried, "margins": s,
@@ -156,28 +312,21 @@ def design(
     return bench_design.Design(the_law, the_law.params, report)
 
 
-def wrong_bristle(params: LuGreParams) -> dict[str, float]:
-    """The bristle deflected to its presliding limit against the first motion, ``z0 = -T_s / sigma0``."""
-    return {"z": -params.friction.T_s / params.presliding.sigma0}
-
-
-def friction_tolerance(params: LuGreParams) -> float:
-    """The scale the friction estimates are compared on: the Coulomb torque ``T_c`` [N m]."""
-    return params.friction.T_c
-
-
 SPEC = LawSpec(
     name="lugre",
-    title="LuGre bristle observer on the estimated column speed, friction and load feedforward",
-    param_cls=LuGreParams,
+    title="LuGre bristle observer corrected by the torque-balance residual, friction feedforward, "
+    "monitored with a blended fallback to the map",
+    param_cls=ObserverParams,
     build=lugre_observer,
     design=design,
-    sensors=tuple(s.name for s in SM.INPUTS),
-    tuning=Tuning(LuGreTuning, bench_design.tuning_path("lugre")),
-    convergence=Convergence(wrong_bristle, "T_f_hat", friction_tolerance),
+    sensors=tuple(s.name for s in INPUTS),
+    tuning=Tuning(ObserverTuning, bench_design.tuning_path("lugre")),
+    initial=initial_state,
+    counters=(degrade.COUNTER,),
+    convergence=Convergence(lugre_ff.wrong_bristle, "T_f_hat", lugre_ff.friction_tolerance),
     compensation="compensation.kappa",
 )
 
 
-def law(params: LuGreParams) -> AssistLaw:
+def law(params: ObserverParams) -> AssistLaw:
     return SPEC.law(params)

@@ -12,6 +12,7 @@ from controllers import (
     ekf_law,
     estimator,
     friction_ff,
+    lugre_ff,
     lugre_observer,
     nmpc,
     production,
@@ -49,13 +50,21 @@ def quick_laws(plant: Any) -> dict[str, Any]:
     pre = lumped_column.presliding_at_angle(friction, 1e-3, lumped_column.column_inertia(plant), 1.0)
     noise = estimator.design_noise(plant, mp, registry.load_tuning("ekf").estimator)
     static = friction_ff.StaticCompensation(kappa=0.8, omega_0=0.2)
-    lugre = lugre_observer.LuGreCompensation(kappa=0.8, load_eps=0.05)
+    lugre = lugre_ff.LuGreCompensation(kappa=0.8, load_eps=0.05)
+    tun = registry.load_tuning("lugre")
+    # the design's correction; e_max, which the design takes from its hunting run, at twice the breakaway
+    corr = lugre_observer.correction(
+        pre, lumped_column.column_inertia(plant), comp.inertia.f_acc, tun.correction, 2.0 * friction.T_s
+    )
     ekf = ekf_law.EKFCompensation(kappa=0.8)
     return {
         "map": standard_map.law(mp),
         "comp": production.law(production.ProductionParams(mp, comp)),
         "static": friction_ff.law(friction_ff.StaticFFParams(mp, comp, friction, static)),
-        "lugre": lugre_observer.law(lugre_observer.LuGreParams(mp, comp, friction, pre, lugre)),
+        "lugre": lugre_observer.law(
+            lugre_observer.ObserverParams(mp, comp, friction, pre, lugre, corr, tun.fallback)
+        ),
+        "lugre-ff": lugre_ff.law(lugre_ff.LuGreParams(mp, comp, friction, pre, lugre)),
         "ekf": ekf_law.law(ekf_law.EKFParams(mp, comp, estimator.model_params(plant), noise, ekf)),
         "nmpc": nmpc.law(nmpc_params(plant)),
     }

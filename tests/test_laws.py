@@ -38,10 +38,12 @@ def built(plant):
 # conditioning (initial angle variance (10 rad)^2 over a measurement variance of (4.4e-4 rad)^2),
 # measured at 4e-11 relative on the rack-force estimate. Its compiled form and its CasADi
 # function (the same graph) agree to 1e-12 like every other law's.
-PYTHON_FORM_TOL = {"map": 1e-12, "comp": 1e-12, "static": 1e-12, "lugre": 1e-12, "ekf": 1e-9}
+PYTHON_FORM_TOL = {
+    "map": 1e-12, "comp": 1e-12, "static": 1e-12, "lugre": 1e-12, "lugre-ff": 1e-12, "ekf": 1e-9,
+}  # fmt: skip
 
 
-@pytest.mark.parametrize("name", ["map", "comp", "static", "lugre", "ekf"])
+@pytest.mark.parametrize("name", ["map", "comp", "static", "lugre", "lugre-ff", "ekf"])
 def test_compiled_law_equals_its_python_form(plant, built, name):
     """The sensor samples the compiled closed loop fed the law, replayed from the same initial
     state through the law's CasADi function and through its Python form (plain floats,
@@ -85,7 +87,7 @@ def test_replay_is_sensitive_to_the_inputs(plant, built):
     assert abs(float(y["i_tgt"]) - float(ts["ctrl.i_tgt"][k])) > 1e-6
 
 
-@pytest.mark.parametrize("name", ["map", "static", "lugre"])
+@pytest.mark.parametrize("name", ["map", "static", "lugre", "lugre-ff"])
 def test_law_toml_round_trip(built, name, tmp_path):
     """A law written with ``dump_toml`` and read by ``controllers.registry.load`` has the same
     parameter vector (the design command's output is loadable)."""
@@ -126,7 +128,7 @@ def test_bristle_observer_forgets_a_wrong_initial_state_at_the_lugre_rate(built)
     the same friction estimate: once the speed estimate has settled, their difference shrinks
     per sample by exactly ``exp(-sigma0 |w| T_s / g(w))`` (the exact bristle update), so it
     falls below 5 % of ``T_c`` after about ``g / (sigma0 |w|) ln(|dT_0| / (0.05 T_c))``."""
-    law = built["lugre"]
+    law = built["lugre-ff"]
     m, prm = law.model, law.params
     el = lumped_column.element(prm.friction, prm.presliding)
     Ts, n_w, w = 1.0 / prm.map.sample_rate, prm.map.n_w, 0.05  # rad/s at the column
