@@ -6,13 +6,15 @@ The law compensates a fraction of the lumped column friction's static curve
 so that speed noise at standstill does not make it chatter::
 
     s    = tanh(w / w_0)
-    T_fc = kappa (s (g(w) + L(T_boost, w, s)) + b w)
-    T_column = T_boost + T_damp + T_ic + T_td + T_fc                    (production compensators)
+    T_fc = kappa (s (g(w) + L(T_a, w, s)) + b w)
+    T_column + T_fc,   T_column = T_boost + T_damp + T_ic + T_td         (production compensators)
 
 with ``L`` the worm's lossy-gear load part (:func:`plant.lumped_column.gear_loss`): the loss of the
-assist ``T_boost`` the worm transmits, with the forward coefficient while the motor drives the
-column (``T_boost w > 0``) and the backward one while the column back-drives the motor, the power
-flow's sign and the clip smooth of width ``w_0 T_c``.
+torque ``T_a`` the worm transmits, with the forward coefficient while the motor drives the column
+(``T_a w > 0``) and the backward one while the column back-drives the motor, the power flow's sign
+and the clip smooth of width ``w_0 T_c``. ``T_a`` is the motor's whole torque, the compensation's
+own included (:func:`plant.lumped_column.transmitted_torque`, ``T_a = T_column + kappa (s g + b w) +
+kappa s L(T_a)``, limited to the map's ``T_max``).
 
 **Design** (:func:`design`): the friction fit on the design model; the sign's smoothing speed
 ``w_0`` is the smallest candidate (not below ``noise_factor`` times the column-speed noise of the
@@ -30,6 +32,7 @@ from typing import Any
 from ceps_ctrl import ops
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, param
+from ceps_ctrl.smooth import sat
 from controllers import design as bench_design
 from controllers import production
 from controllers import standard_map as SM
@@ -85,9 +88,10 @@ def update(xc: Vars, m: Vars, p: StaticFFParams) -> tuple[dict, dict]:
     t = production_terms(xc, m, p.map, p.compensators)
     f, c = p.friction, p.compensation
     w = t.map.omega_m / p.map.n_w
-    T_fc = c.kappa * lumped_column.steady_torque(
-        w, t.map.T_boost, f, c.omega_0 * f.T_c, ops.tanh(w / c.omega_0)
-    )
+    s, eps = ops.tanh(w / c.omega_0), c.omega_0 * f.T_c
+    T_rest = t.T_column + c.kappa * (s * lumped_column.stribeck(w, f) + f.b * w)
+    T_a = sat(lumped_column.transmitted_torque(T_rest, s, w, c.kappa, f.gear, eps), -p.map.T_max, p.map.T_max)
+    T_fc = c.kappa * lumped_column.steady_torque(w, T_a, f, eps, s)
     out = {**SM.command(t.T_column + T_fc, p.map), "T_ic": t.T_ic, "T_td": t.T_td, "T_fc": T_fc}
     return t.nxt, out
 

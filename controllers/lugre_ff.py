@@ -10,13 +10,13 @@ sample, with ``w`` held over ``T_s`` the bristle update is exact
     z[k+1] = z_ss + (z[k] - z_ss) exp(-sigma0 |w| T_s / g(w)),   z_ss = g(w) sign(w) / sigma0
     z'     = (z[k+1] - z[k]) / T_s
     zeta   = sigma0 z[k+1] / g(w)
-    T_f    = sigma0 z[k+1] + sigma1(w) z' + b w + L(T_boost, w, zeta) zeta
+    T_f    = sigma0 z[k+1] + sigma1(w) z' + b w + L(T_a, w, zeta) zeta
 
-with ``L`` the worm's loss at the assist ``T_boost`` for the power flow the bristle's deflection
-says, so that in steady sliding ``T_f`` is exactly the static curve of :mod:`controllers.friction_ff`.
-The law adds ``T_fc = kappa T_f`` to the column command of the production compensators. In
-steady sliding ``z`` converges to its steady value with the time constant ``g / (sigma0 |w|)``
-from any initial state.
+with ``L`` the worm's loss at the torque ``T_a`` the motor transmits (the compensation's own share
+in it, :func:`observed_friction`) for the power flow the bristle's deflection says, so that in
+steady sliding ``T_f`` is exactly the static curve of :mod:`controllers.friction_ff`. The law adds
+``T_fc = kappa T_f`` to the column command of the production compensators. In steady sliding ``z``
+converges to its steady value with the time constant ``g / (sigma0 |w|)`` from any initial state.
 
 **Design** (:func:`design`): the friction fit on the design model; the observer's presliding
 angle starts at the plant's (``T_s`` over the contacts' presliding springs at the column) and
@@ -32,12 +32,14 @@ from typing import Any
 
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, param
+from ceps_ctrl.smooth import sat
 from controllers import design as bench_design
 from controllers import friction_ff, production
 from controllers import standard_map as SM
 from controllers.base import AssistLaw, Convergence, LawSpec, Tuning
 from controllers.production import Compensators, production_terms
 from plant import lumped_column
+from plant.friction import scale_friction
 from plant.lumped_column import ColumnFriction, Presliding
 
 STATES = production.STATES + (Signal("z", "rad", "observed lumped bristle state at the column"),)
@@ -91,7 +93,7 @@ def update(xc: Vars, m: Vars, p: LuGreParams) -> tuple[dict, dict]:
     f, pre, c = p.friction, p.presliding, p.compensation
     w = t.map.omega_m / p.map.n_w
     z_next = lumped_column.bristle_step(xc.z, w, Ts, f, pre)
-    T_f = lumped_column.torque(z_next, (z_next - xc.z) / Ts, w, t.map.T_boost, f, pre, c.load_eps)
+    T_f = observed_friction(z_next, (z_next - xc.z) / Ts, w, t.T_column, f, pre, c, p.map)
     T_fc = c.kappa * T_f
     out = {
         **SM.command(t.T_column + T_fc, p.map),
@@ -101,6 +103,20 @@ def update(xc: Vars, m: Vars, p: LuGreParams) -> tuple[dict, dict]:
         "T_f_hat": T_f,
     }
     return {**t.nxt, "z": z_next}, out
+
+
+def observed_friction(
+    z: Any, z_rate: Any, w: Any, T_column: Any, f: ColumnFriction, pre: Presliding, c: LuGreCompensation,
+    mp: SM.StandardMapParams,
+) -> Any:
+    """``T_f`` [N m] of the bristle state ``z`` [rad] moving at ``z_rate`` [rad/s] at the column speed
+    ``w`` [rad/s] (module docstring), the worm's load part at the torque the motor transmits with the
+    compensation's own share in it (:func:`plant.lumped_column.transmitted_torque` on ``T_column + kappa
+    (sigma0 z + sigma1 z' + b w)``, limited to ``T_max``)."""
+    T_b = lumped_column.bristle_torque(z, z_rate, w, f, pre)
+    zeta = lumped_column.deflection(z, w, f, pre)
+    T_a = lumped_column.transmitted_torque(T_column + c.kappa * T_b, zeta, w, c.kappa, f.gear, c.load_eps)
+    return lumped_column.torque(z, z_rate, w, sat(T_a, -mp.T_max, mp.T_max), f, pre, c.load_eps)
 
 
 def lugre_ff(params: LuGreParams) -> DiscreteModel:
@@ -113,12 +129,15 @@ def presliding_search(
     d: LuGreTuning,
     friction: ColumnFriction,
     make: Callable[[Presliding], AssistLaw],
+    friction_low: float | None = None,
 ) -> tuple[Presliding, float, float, list[dict[str, Any]]]:
     """The observer's presliding element (module docstring): from the plant's presliding angle (``T_s``
     over the contacts' springs at the column) up through the tuning's candidates, the first whose
-    law ``make(pre)`` holds its margins and does not hunt on the design model, times the tuning's
-    factor (:func:`controllers.design.smoothest_needed`). Returns the element, its angle and the
-    plant's [rad], and the candidates tried."""
+    law ``make(pre)`` holds its margins and does not hunt on the design model
+    (:func:`controllers.design.smoothest_needed`), times the tuning's factor. With ``friction_low``
+    [1] it must not hunt either on the design model whose every friction is that much lower
+    (:func:`plant.friction.scale_friction`). Returns the element, its angle and the plant's [rad],
+    and the candidates tried."""
     plant_pre = lumped_column.presliding(p, friction, d.zeta)
     J_c = lumped_column.column_inertia(p)
     th_plant = friction.T_s / plant_pre.sigma0
@@ -128,19 +147,38 @@ def presliding_search(
         return make(pre)
 
     cands = tuple(sorted({th_plant, *(t for t in d.theta_pre_candidates if t > th_plant)}))
-    found, th, smooth_tried = bench_design.smoothest_needed(p, bench, make_th, cands, d.smoothing_factor)
-    return found.params.presliding, th, th_plant, smooth_tried
+    if friction_low is None:
+        found, th, smooth_tried = bench_design.smoothest_needed(p, bench, make_th, cands, d.smoothing_factor)
+        return found.params.presliding, th, th_plant, smooth_tried
+    low = scale_friction(p, friction_low)
+    tried = []
+    c = cands[-1]
+    for c in cands:
+        law = make_th(float(c))
+        s = bench_design.checked(p, law, bench.points)
+        h = bench_design.hunting(p, law, bench.hunting) if s["pass"] else {"sustained": None}
+        h_low = bench_design.hunting(low, law, bench.hunting) if s["pass"] and not h["sustained"] else {}
+        tried.append(
+            {"value": float(c), "margins_pass": s["pass"], "pm_min_deg": s["pm_min_deg"],
+             "gm_min_db": s["gm_min_db"], **h, "sustained_at_friction_low": h_low.get("sustained")}
+        )  # fmt: skip
+        if s["pass"] and not h["sustained"] and not h_low["sustained"]:
+            break
+    th = float(c) * d.smoothing_factor
+    return make_th(th).params.presliding, th, th_plant, tried
 
 
 def presliding_gains(
-    pre: Presliding, th: float, th_plant: float, d: LuGreTuning, bench: bench_design.DesignOptions
+    pre: Presliding, th: float, th_plant: float, d: LuGreTuning, bench: bench_design.DesignOptions,
+    friction_low: float | None = None,
 ) -> dict[str, Any]:
     """Report entries of :func:`presliding_search`'s element."""
+    low = "" if friction_low is None else f" (nor with its friction x {friction_low:g})"
     src = (
         "the contacts' presliding springs at the column"
         if th == th_plant
         else f"T_s / theta_pre, theta_pre = {th:g} rad: {d.smoothing_factor:g} x the smallest candidate "
-        f"without hunting on the {bench.hunting.model} design model"
+        f"without hunting on the {bench.hunting.model} design model{low}"
     )
     return {
         "sigma0": bench_design.gain(pre.sigma0, "N*m/rad", src),

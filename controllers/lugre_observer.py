@@ -2,12 +2,13 @@
 Lischinsky (IEEE TAC 40(3), 1995): law ``lugre``.
 
 The column path's friction is the lumped LuGre element at the column in torque form
-(:mod:`plant.lumped_column`, the worm a lossy gear). Its bristle state is observed as in the
+(:mod:`plant.lumped_column`, the worm a lossy gear at the torque ``T_a`` the motor transmits,
+:func:`controllers.lugre_ff.observed_friction`). Its bristle state is observed as in the
 paper's friction observer, the model's bristle dynamics plus a correction driven by an error
 signal::
 
     z_hat' = w - sigma0 |w| z_hat / g(w) + k_z e
-    T_f    = sigma0 z_hat + sigma1(w) z_hat' + b w + L(T_boost, w, zeta) zeta,   zeta = sigma0 z_hat / g(w)
+    T_f    = sigma0 z_hat + sigma1(w) z_hat' + b w + L(T_a, w, zeta) zeta,   zeta = sigma0 z_hat / g(w)
 
 **The error signal** is the column's torque balance on the design model's rigid column (inertia
 ``J_c``, :func:`plant.lumped_column.column_inertia`): what the torsion bar and the motor put on the
@@ -49,11 +50,14 @@ estimate may be no faster than ``omega_L,max = sigma0 a / (sigma1 a - sigma0)`` 
 command blends to the standard map's within the current-rate limit.
 
 **Design** (:func:`design`): the friction fit and the presliding angle of the open-loop law
-(:mod:`controllers.lugre_ff`); ``omega_L`` the tuning's share of ``omega_L,max``; ``k_z`` so that in
-stick the correction relaxes the bristle error at the tuning's rate ``f_z``, ``k_z sigma0 = 2 pi f_z``
-(``e`` is ``sigma0 z~`` there); ``e_max`` the tuning's factor times the largest ``|e|`` of the
-hunting check on the design model with the law in the loop (hold, release, small torque: the
-residual the law sees when nothing is wrong); then ``kappa`` lowered while the margins fail.
+(:mod:`controllers.lugre_ff`), the angle also kept from hunting on the design model with every
+friction lowered by the tuning's ``friction_low`` (the correction acts in stick and presliding; a
+friction level below the fit's in sliding it leaves to the presliding angle and ``kappa``);
+``omega_L`` the tuning's share of ``omega_L,max``; ``k_z`` so that in stick the correction relaxes
+the bristle error at the tuning's rate ``f_z``, ``k_z sigma0 = 2 pi f_z`` (``e`` is ``sigma0 z~``
+there); ``e_max`` the tuning's factor times the largest ``|e|`` of the hunting check on the design
+model with the law in the loop (hold, release, small torque: the residual the law sees when
+nothing is wrong); then ``kappa`` lowered while the margins fail.
 """
 
 from __future__ import annotations
@@ -144,6 +148,12 @@ class ObserverTuning(LuGreTuning):
     """The corrected LuGre law's design tuning (``controllers/params/lugre.toml``): the open-loop law's
     fields, the correction's and the fallback's."""
 
+    friction_low: float = param(
+        "1",
+        "the design model with every friction this much lower must not hunt either (the observer may not "
+        "over-compensate a column whose friction is below the fit's)",
+        gt=0, le=1, typical=(0.3, 1.0),
+    )  # fmt: skip
     correction: CorrectionTuning
     fallback: degrade.Fallback
 
@@ -170,7 +180,7 @@ def update(xc: Vars, m: Vars, p: ObserverParams) -> tuple[dict, dict]:
     z_max = lumped_column.stribeck(w, f) / pre.sigma0
     z_model = lumped_column.bristle_step(xc.z, w, Ts, f, pre)
     z_next = ops.fmin(ops.fmax(z_model + c.k_z * Ts * e, -z_max), z_max)
-    T_f = lumped_column.torque(z_next, (z_next - xc.z) / Ts, w, t.map.T_boost, f, pre, comp.load_eps)
+    T_f = lugre_ff.observed_friction(z_next, (z_next - xc.z) / Ts, w, t.T_column, f, pre, comp, mp)
     T_fc = comp.kappa * T_f
     cmd = SM.command(t.T_column + T_fc, mp)
     i_map = SM.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
@@ -268,7 +278,7 @@ def design(
 
     # before e_max is known the monitor sees (e / inf)^2 = 0: the residual is measured untripped
     pre, th, th_plant, smooth_tried = lugre_ff.presliding_search(
-        p, bench, d, friction, lambda pr: make(d.kappa, pr, math.inf, d.fallback)
+        p, bench, d, friction, lambda pr: make(d.kappa, pr, math.inf, d.fallback), d.friction_low
     )
     e_peak = residual_peak(p, bench, make(d.kappa, pre, math.inf, d.fallback))
     e_max = ct.e_factor * e_peak
@@ -282,7 +292,7 @@ def design(
     gains = {
         **prod.report["gains"],
         **bench_design.friction_gains(friction),
-        **lugre_ff.presliding_gains(pre, th, th_plant, d, bench),
+        **lugre_ff.presliding_gains(pre, th, th_plant, d, bench, d.friction_low),
         "kappa": gain(the_law.params.compensation.kappa, "1", bench_design.kappa_source(d.kappa, tried)),
         "J_c": gain(J_c, "kg*m^2", "the two-inertia design model's column inertia"),
         "k_z": gain(c.k_z, "rad/(N*m*s)", f"k_z sigma0 = 2 pi f_z, f_z = {ct.f_z:g} Hz (lugre.toml)"),

@@ -202,6 +202,24 @@ def gear_loss(T_a: Any, w: Any, s: Any, gear: LossyGear, eps: Any) -> Any:
     return pos_s(c * ops.sqrt(T_a * T_a + eps * eps) - mu * gear.lever * gear.N_pre, eps)
 
 
+def transmitted_torque(T_rest: Any, s: Any, w: Any, share: Any, gear: LossyGear, eps: Any) -> Any:
+    """The torque ``T_a`` [N m] the worm transmits when the motor applies ``T_rest`` [N m] plus the share
+    ``share`` [1] of the load part on the slip direction ``s`` [1], ``T_a = T_rest + share s L(T_a, w,
+    s)``: a friction compensation's own torque passes the worm and is lost in it too. On the loaded
+    branch ``L = c |T_a| - mu K N_pre``, so::
+
+        T_a = (T_rest - share s mu K N_pre) / (1 - share c d),   d = s tanh(T_rest / eps)
+
+    (``1 - share c d >= 1 - share c_f > 0``); below the lift-off torque this ``T_a`` lies below it too,
+    so ``L(T_a) = 0`` there as well (the affine branch keeps the side of the hinge). ``w`` [rad/s]
+    the column speed, ``eps`` [N m] the smoothing width of the power flow's sign."""
+    mu = mesh_coefficient(w, gear)
+    c_f, c_b = loss_coefficients(mu, gear)
+    d = power_flow(T_rest, s, eps)
+    c = 0.5 * (1.0 + d) * c_f + 0.5 * (1.0 - d) * c_b
+    return (T_rest - share * s * mu * gear.lever * gear.N_pre) / (1.0 - share * c * d)
+
+
 def lossy_gear(p: Any) -> LossyGear:
     """The parameter set's worm mesh as a lossy gear at the column: its lead and pressure angles, its
     friction's Stribeck curve, ``K = n_w r_wg / cos(gamma)`` [m/rad], ``N_pre = 2 k_c h0`` [N]."""
@@ -243,6 +261,18 @@ def curve(w: np.ndarray, f: ColumnFriction) -> np.ndarray:
     return stribeck(w, f) + f.b * w
 
 
+def deflection(z: Any, w: Any, f: ColumnFriction, pre: Presliding) -> Any:
+    """The bristle's normalised deflection ``zeta = sigma0 z / g(w)`` [1] (in [-1, 1]; ``sign(w)`` in
+    steady sliding, the direction of the incipient slip when stuck)."""
+    return pre.sigma0 * z / stribeck(w, f)
+
+
+def bristle_torque(z: Any, z_rate: Any, w: Any, f: ColumnFriction, pre: Presliding) -> Any:
+    """``sigma0 z + sigma1(w) z' + b w`` [N m]: the element's torque without the load part
+    (:func:`ceps_ctrl.lugre.friction` in torque form)."""
+    return lugre.friction(z, z_rate, w, element(f, pre))
+
+
 def torque(z: Any, z_rate: Any, w: Any, T_a: Any, f: ColumnFriction, pre: Presliding, eps: Any) -> Any:
     """``T_f = sigma0 z + sigma1(w) z' + b w + L(T_a, w, zeta) zeta``, ``zeta = sigma0 z / g(w)`` [N m]
     (module docstring).
@@ -251,9 +281,8 @@ def torque(z: Any, z_rate: Any, w: Any, T_a: Any, f: ColumnFriction, pre: Presli
     difference), ``w`` [rad/s] the column speed, ``T_a`` [N m] the assist torque, ``eps`` [N m] the
     load part's smoothing width.
     """
-    el = element(f, pre)
-    zeta = el.sigma0 * z / lugre.g(w, el)
-    return lugre.friction(z, z_rate, w, el) + gear_loss(T_a, w, zeta, f.gear, eps) * zeta
+    zeta = deflection(z, w, f, pre)
+    return bristle_torque(z, z_rate, w, f, pre) + gear_loss(T_a, w, zeta, f.gear, eps) * zeta
 
 
 def bristle_rate(z: Any, w: Any, f: ColumnFriction, pre: Presliding, w_eps: Any) -> Any:

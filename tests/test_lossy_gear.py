@@ -201,3 +201,16 @@ def test_stribeck_samples_are_the_full_plants_unloaded_friction(plant):
         op = operating_points.sliding(p, float(w), "angle", model=m)
         y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(p))).ravel())
         assert T == pytest.approx(float(y["T_sw"]), rel=0.01), w
+
+
+def test_transmitted_torque_carries_the_compensations_own_share(gear):
+    """A motor torque of 20 N m plus 0.8 of the load part, sliding at 1 rad/s: driving, the worm
+    transmits T = (20 - 0.8 x 1.1449) / (1 - 0.8 x 0.23902) = 23.596 N m, back-driven
+    T = (20 + 0.8 x 1.1449) / (1 + 0.8 x 0.44562) = 15.419 N m; each is the fixed point
+    T = 20 + 0.8 s L(T). Below the lift-off (3 N m) the load part stays zero."""
+    for s, T_hand in ((1.0, 23.596), (-1.0, 15.419)):
+        T = float(lumped_column.transmitted_torque(20.0, s, 1.0, 0.8, gear, 1e-6))
+        assert T == pytest.approx(T_hand, abs=2e-3)
+        assert T == pytest.approx(20.0 + 0.8 * s * lumped_column.gear_loss(T, 1.0, s, gear, None), rel=1e-9)
+    T = float(lumped_column.transmitted_torque(3.0, 1.0, 1.0, 0.8, gear, 1e-6))
+    assert lumped_column.gear_loss(T, 1.0, 1.0, gear, None) == 0.0
