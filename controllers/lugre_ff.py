@@ -106,7 +106,13 @@ def update(xc: Vars, m: Vars, p: LuGreParams) -> tuple[dict, dict]:
 
 
 def observed_friction(
-    z: Any, z_rate: Any, w: Any, T_column: Any, f: ColumnFriction, pre: Presliding, c: LuGreCompensation,
+    z: Any,
+    z_rate: Any,
+    w: Any,
+    T_column: Any,
+    f: ColumnFriction,
+    pre: Presliding,
+    c: LuGreCompensation,
     mp: SM.StandardMapParams,
 ) -> Any:
     """``T_f`` [N m] of the bristle state ``z`` [rad] moving at ``z_rate`` [rad/s] at the column speed
@@ -169,7 +175,11 @@ def presliding_search(
 
 
 def presliding_gains(
-    pre: Presliding, th: float, th_plant: float, d: LuGreTuning, bench: bench_design.DesignOptions,
+    pre: Presliding,
+    th: float,
+    th_plant: float,
+    d: LuGreTuning,
+    bench: bench_design.DesignOptions,
     friction_low: float | None = None,
 ) -> dict[str, Any]:
     """Report entries of :func:`presliding_search`'s element."""

@@ -46,8 +46,22 @@ estimate may be no faster than ``omega_L,max = sigma0 a / (sigma1 a - sigma0)`` 
 <= sigma0``). The design checks it and reports ``c = sigma0 (a + omega_L) / (sigma1 a omega_L)``
 (``>= 1`` passes).
 
-**Monitor and fallback** (:mod:`controllers.degrade`): the statistic is ``(e / e_max)^2``; on a trip the
-command blends to the standard map's within the current-rate limit.
+**Monitor and fallback** (:mod:`controllers.degrade`). The statistic is the observer's residuals,
+each over the bound the design gives it::
+
+    r = (e / e_max)^2 + (e_tw / e_tw,max)^2,    e_tw = T_tb_s - k_tb (theta_sw_s - theta_m_s / n_w)
+
+the torque balance's ``e`` and the torque sensor against the torsion bar's twist, which the
+steering-angle and motor-angle sensors measure (``k_tb`` the parameter set's). The second is there
+because the first cannot see a torque sensor that sticks: its error enters the balance as the rack
+load does, and the load estimate takes it; with the assist frozen the column hardly moves and the
+balance's residual falls rather than rises. ``e_max`` is the tuning's factor times the largest
+windowed RMS of ``e`` (the monitor's own low-pass of ``e^2``) in the hunting check on the design
+model with the law in the loop (hold, release, small torque: the residual when nothing is
+wrong); ``e_tw,max`` the tuning's factor times the twist's uncertainty, ``k_tb`` times the
+steering-angle sensor's step plus the column's wind-up between the motor and the wheel at the
+assist limit (the worm's loaded flank and the motor coupling of the parameter set,
+:func:`windup`). On a trip the command blends to the standard map's within the current-rate limit.
 
 **Design** (:func:`design`): the friction fit and the presliding angle of the open-loop law
 (:mod:`controllers.lugre_ff`), the angle also kept from hunting on the design model with every
@@ -81,7 +95,9 @@ from controllers.production import Compensators, production_terms
 from plant import lumped_column
 from plant.lumped_column import ColumnFriction, Presliding
 
-INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in ("T_tb_s", "i_m_s", "theta_m_s", "v_veh_s"))
+INPUTS = tuple(
+    s for s in SENSOR_CHANNELS if s.name in ("T_tb_s", "i_m_s", "theta_m_s", "theta_sw_s", "v_veh_s")
+)
 STATES = (
     production.STATES
     + (
@@ -96,6 +112,7 @@ OUTPUTS = (
     lugre_ff.OUTPUTS
     + (
         Signal("e_obs", "N*m", "the observer's error signal (torque-balance residual)"),
+        Signal("e_twist", "N*m", "the torque sensor against the torsion bar's twist"),
         Signal("T_L_hat", "N*m", "the load estimate of the residual"),
         Signal("i_law", "A", "the law's own current target before the fallback blend"),
     )
@@ -110,7 +127,9 @@ class Correction:
     J_c: float = param("kg*m^2", "column inertia of the design model", gt=0, typical=(1e-3, 1.0))
     k_z: float = param("rad/(N*m*s)", "correction gain", ge=0, typical=(0.0, 1.0))
     omega_L: float = param("rad/s", "bandwidth of the load estimate", gt=0, typical=(0.1, 1e3))
-    e_max: float = param("N*m", "residual bound of the monitor's statistic (e / e_max)^2", gt=0)
+    e_max: float = param("N*m", "bound of the torque balance's residual in the monitor's statistic", gt=0)
+    k_tb: float = param("N*m/rad", "torsion-bar stiffness of the twist residual", gt=0, typical=(50.0, 500.0))
+    e_tw_max: float = param("N*m", "bound of the twist residual in the monitor's statistic", gt=0)
 
 
 @dataclass(frozen=True)
@@ -138,7 +157,7 @@ class CorrectionTuning:
         "rad/s", "the load estimate's bandwidth at most (where the passivity condition allows any)", gt=0
     )
     e_factor: float = param(
-        "1", "e_max over the largest residual of the hunting check on the design model", gt=1,
+        "1", "each residual's bound over the largest it has when nothing is wrong", gt=1,
         typical=(1.2, 10.0),
     )  # fmt: skip
 
@@ -184,11 +203,12 @@ def update(xc: Vars, m: Vars, p: ObserverParams) -> tuple[dict, dict]:
     T_fc = comp.kappa * T_f
     cmd = SM.command(t.T_column + T_fc, mp)
     i_map = SM.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
-    r = (e / c.e_max) ** 2
+    e_tw = m.T_tb_s - c.k_tb * (m.theta_sw_s - m.theta_m_s / mp.n_w)
+    r = (e / c.e_max) ** 2 + (e_tw / c.e_tw_max) ** 2
     d_next, d_out, i_tgt = degrade.step(xc, r, 0.0, cmd["i_tgt"], i_map, p.fallback, mp.di_max, Ts)
     out = {
         "i_tgt": i_tgt, "T_assist": cmd["T_assist"], "T_ic": t.T_ic, "T_td": t.T_td, "T_fc": T_fc,
-        "T_f_hat": T_f, "e_obs": e, "T_L_hat": T_L, "i_law": cmd["i_tgt"], **d_out,
+        "T_f_hat": T_f, "e_obs": e, "e_twist": e_tw, "T_L_hat": T_L, "i_law": cmd["i_tgt"], **d_out,
     }  # fmt: skip
     return {**t.nxt, "z": z_next, "T_r": T_r, "T_L": T_L, "T_f_prev": T_f, **d_next}, out
 
@@ -241,19 +261,59 @@ def positive_real_min(pre: Presliding, f_acc: float, omega_L: float, n: int = 20
     return float(np.min(H.real / np.abs(H)))
 
 
-def correction(pre: Presliding, J_c: float, f_acc: float, ct: CorrectionTuning, e_max: float) -> Correction:
+def correction(
+    pre: Presliding,
+    J_c: float,
+    f_acc: float,
+    ct: CorrectionTuning,
+    e_max: float,
+    k_tb: float,
+    e_tw_max: float,
+) -> Correction:
     """The correction for the presliding element ``pre``, the column inertia ``J_c`` [kg m^2] and the
     residual's filter ``f_acc`` [Hz] (module docstring): ``k_z sigma0 = 2 pi f_z``, ``omega_L`` the
-    tuning's share of the passivity condition's bound (at most ``omega_L_max``), ``e_max`` [N m] given."""
+    tuning's share of the passivity condition's bound (at most ``omega_L_max``); the monitor's bounds
+    ``e_max``, ``e_tw_max`` [N m] and the torsion bar's ``k_tb`` [N m/rad] given."""
     omega_L = min(ct.omega_L_max, ct.load_share * largest_load_bandwidth(pre, f_acc))
-    return Correction(J_c=J_c, k_z=2.0 * math.pi * ct.f_z / pre.sigma0, omega_L=omega_L, e_max=e_max)
+    return Correction(
+        J_c=J_c, k_z=2.0 * math.pi * ct.f_z / pre.sigma0, omega_L=omega_L, e_max=e_max, k_tb=k_tb,
+        e_tw_max=e_tw_max,
+    )  # fmt: skip
+
+
+def windup(p: Any, T: float) -> float:
+    """The column's wind-up [rad] between the motor angle over ``n_w`` and the worm wheel when the worm
+    transmits ``T`` [N m] at the column: one loaded flank of the worm mesh, ``k_c (r_ww cos gamma)^2``
+    at the wheel, in series with the motor coupling, ``k n_w^2`` [N m/rad]."""
+    w = p.worm
+    k_mesh = w.mesh.k_c * (w.r_ww * math.cos(w.gamma)) ** 2
+    return T / k_mesh + T / (p.motor_coupling.k * w.n_w**2)
+
+
+def twist_bound(p: Any, mp: SM.StandardMapParams) -> float:
+    """The twist residual's uncertainty [N m]: ``k_tb`` times the steering-angle sensor's step (its
+    quantisation, or four noise sigmas when it has none) plus the wind-up at the assist limit
+    ``T_max`` (:func:`windup`)."""
+    s = p.sensors.theta_sw
+    step = s.quant if s.quant > 0 else 4.0 * s.noise_std
+    return p.torsion_bar.k_tb * (step + windup(p, mp.T_max))
+
+
+def windowed_rms(e: np.ndarray, fb: degrade.Fallback, Ts: float) -> float:
+    """The largest ``sqrt(r_f)`` [unit of ``e``] of the monitor's low-pass of ``e^2``
+    (:func:`controllers.degrade.monitor`) over the samples ``e``."""
+    r_f, trip, peak = 0.0, 0.0, 0.0
+    for x in np.asarray(e, float):
+        r_f, trip = degrade.monitor(r_f, trip, float(x) * float(x), fb, Ts)
+        peak = max(peak, float(r_f))
+    return math.sqrt(peak)
 
 
 def residual_peak(p: Any, bench: bench_design.DesignOptions, law: AssistLaw) -> float:
-    """The largest ``|e|`` [N m] of the hunting check's run on its design model
-    (:func:`controllers.design.hunting_run`, the law in the loop), after the first sample."""
+    """The largest windowed RMS of ``e`` [N m] (:func:`windowed_rms`) in the hunting check's run on its
+    design model (:func:`controllers.design.hunting_run`, the law in the loop)."""
     ts = bench_design.hunting_run(p, law, bench.hunting)
-    return float(np.max(np.abs(np.asarray(ts["ctrl.e_obs"])[1:])))
+    return windowed_rms(np.asarray(ts["ctrl.e_obs"]), law.params.fallback, law.model.Ts)
 
 
 def design(
@@ -271,12 +331,15 @@ def design(
     J_c = lumped_column.column_inertia(p)
     f_acc = comp.inertia.f_acc
 
+    k_tb = p.torsion_bar.k_tb
+    e_tw_max = ct.e_factor * twist_bound(p, mp)
+
     def make(kappa: float, pre: Presliding, e_max: float, fb: degrade.Fallback) -> AssistLaw:
         c = LuGreCompensation(kappa=kappa, load_eps=d.load_eps)
-        corr = correction(pre, J_c, f_acc, ct, e_max)
+        corr = correction(pre, J_c, f_acc, ct, e_max, k_tb, e_tw_max)
         return SPEC.law(ObserverParams(mp, comp, friction, pre, c, corr, fb))
 
-    # before e_max is known the monitor sees (e / inf)^2 = 0: the residual is measured untripped
+    # before e_max is known the monitor sees (e / inf)^2 = 0 of the balance: its residual is measured
     pre, th, th_plant, smooth_tried = lugre_ff.presliding_search(
         p, bench, d, friction, lambda pr: make(d.kappa, pr, math.inf, d.fallback), d.friction_low
     )
@@ -302,8 +365,15 @@ def design(
             f"{largest_load_bandwidth(pre, f_acc):.4g} rad/s)",
         ),
         "e_max": gain(
-            e_max, "N*m", f"{ct.e_factor:g} x the largest |e| of the hunting check ({e_peak:.4g} N m)"
+            e_max, "N*m",
+            f"{ct.e_factor:g} x the largest windowed RMS of e in the hunting check ({e_peak:.4g} N m)",
         ),
+        "e_tw_max": gain(
+            e_tw_max, "N*m",
+            f"{ct.e_factor:g} x k_tb (steering-angle step + wind-up at T_max) = {ct.e_factor:g} x "
+            f"{twist_bound(p, mp):.4g} N m",
+        ),
+        "k_tb": gain(k_tb, "N*m/rad", "the parameter set's torsion bar"),
     }  # fmt: skip
     report = {
         "law": "lugre", "gains": gains, "friction_data": bench_design.friction_data(data),

@@ -3,6 +3,7 @@ the margin and hunting searches, and the recorded sequences."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -52,10 +53,21 @@ def quick_laws(plant: Any) -> dict[str, Any]:
     static = friction_ff.StaticCompensation(kappa=0.8, omega_0=0.2)
     lugre = lugre_ff.LuGreCompensation(kappa=0.8, load_eps=0.05)
     tun = registry.load_tuning("lugre")
-    # the design's correction; e_max, which the design takes from its hunting run, at twice the breakaway
+    # the design's correction, e_max from the hunting check's run as the design takes it
     corr = lugre_observer.correction(
-        pre, lumped_column.column_inertia(plant), comp.inertia.f_acc, tun.correction, 2.0 * friction.T_s
+        pre,
+        lumped_column.column_inertia(plant),
+        comp.inertia.f_acc,
+        tun.correction,
+        math.inf,
+        plant.torsion_bar.k_tb,
+        tun.correction.e_factor * lugre_observer.twist_bound(plant, mp),
     )
+    unmonitored = lugre_observer.law(
+        lugre_observer.ObserverParams(mp, comp, friction, pre, lugre, corr, tun.fallback)
+    )
+    e_peak = lugre_observer.residual_peak(plant, bench, unmonitored)
+    corr = dataclasses.replace(corr, e_max=tun.correction.e_factor * e_peak)
     ekf = ekf_law.EKFCompensation(kappa=0.8)
     return {
         "map": standard_map.law(mp),

@@ -60,7 +60,11 @@ def test_gear_from_the_parameter_set(plant, gear):
     assert gear.N_pre == pytest.approx(100.0, rel=1e-12)
     f = plant.worm.mesh.friction
     assert (gear.gamma, gear.beta, gear.mu_c, gear.mu_ba, gear.v_sb) == (
-        plant.worm.gamma, plant.worm.mesh.beta, f.mu_c, f.mu_ba, f.v_sb
+        plant.worm.gamma,
+        plant.worm.mesh.beta,
+        f.mu_c,
+        f.mu_ba,
+        f.v_sb,
     )
 
 
