@@ -369,13 +369,6 @@ def hunting(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> dict[str, Any]:
 def hunting_run(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> Any:
     """The :class:`HuntingCheck`'s run on its design model with ``law`` in the loop: its time series
     (plant outputs and the law's, ``ctrl.<name>``)."""
-    from ceps_ctrl.closed_loop import SimOptions, cached_loop
-    from plant.ceps import design_model, state_scales
-    from plant.sensors import channels
-
-    m = design_model(chk.model, "torque", "lag")
-    pp = P.replace(p, **{"rack_port.k_ld": chk.k_ld})
-    cl = cached_loop(m, law.model, channels(pp), SimOptions(rtol=1e-4))
     rise = lambda t, T: T * 0.5 * (1 - np.cos(np.pi * np.clip(t / chk.t_rise, 0.0, 1.0)))  # noqa: E731
 
     def T_drv(t: np.ndarray) -> np.ndarray:
@@ -385,16 +378,35 @@ def hunting_run(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> Any:
             np.where(t < chk.t_hold, 0.0, rise(t - chk.t_hold, chk.T_small)),
         )
 
-    ts = cl.run(
-        chk.duration,
+    return design_model_run(p, law, chk, T_drv, chk.duration, f"hunting check {law.name}")
+
+
+def design_model_run(
+    p: CepsParams,
+    law: AssistLaw,
+    chk: HuntingCheck,
+    T_drv: Callable[[np.ndarray], np.ndarray],
+    duration: float,
+    label: str,
+) -> Any:
+    """``law`` on the hunting check's design model and rack spring, driven by the driver torque
+    ``T_drv(t)`` [N m] for ``duration`` [s]: its time series."""
+    from ceps_ctrl.closed_loop import SimOptions, cached_loop
+    from plant.ceps import design_model, state_scales
+    from plant.sensors import channels
+
+    m = design_model(chk.model, "torque", "lag")
+    pp = P.replace(p, **{"rack_port.k_ld": chk.k_ld})
+    cl = cached_loop(m, law.model, channels(pp), SimOptions(rtol=1e-4))
+    return cl.run(
+        duration,
         lambda t: {"T_drv": T_drv(t), "F_ld": 0 * t, "v_veh": 0 * t},
         m.pvec(pp),
         law.pc,
         xc0=law.xc0(),
         x_scale=m.vector("state", state_scales(pp, m)),
-        label=f"hunting check {law.name}",
+        label=label,
     )
-    return ts
 
 
 def smoothest_needed(

@@ -56,12 +56,14 @@ steering-angle and motor-angle sensors measure (``k_tb`` the parameter set's). T
 because the first cannot see a torque sensor that sticks: its error enters the balance as the rack
 load does, and the load estimate takes it; with the assist frozen the column hardly moves and the
 balance's residual falls rather than rises. ``e_max`` is the tuning's factor times the largest
-windowed RMS of ``e`` (the monitor's own low-pass of ``e^2``) in the hunting check on the design
-model with the law in the loop (hold, release, small torque: the residual when nothing is
-wrong); ``e_tw,max`` the tuning's factor times the twist's uncertainty, ``k_tb`` times the
-steering-angle sensor's step plus the column's wind-up between the motor and the wheel at the
-assist limit (the worm's loaded flank and the motor coupling of the parameter set,
-:func:`windup`). On a trip the command blends to the standard map's within the current-rate limit.
+windowed RMS of ``e`` (the monitor's own low-pass of ``e^2``) on the design model with the law in
+the loop, in the hunting check (hold, release, small torque) and in a sine steer at the torque
+where the boost reaches its limit, at the tuning's ``f_steer``: the residual when nothing is wrong
+(mostly the load estimate's lag, which grows with the load's rate). ``e_tw,max`` is the tuning's
+factor times the twist's uncertainty, ``k_tb`` times the steering-angle sensor's step plus the
+column's wind-up between the motor and the wheel at the assist limit (the worm's loaded flank and
+the motor coupling of the parameter set, :func:`windup`). On a trip the command blends to the
+standard map's within the current-rate limit.
 
 **Design** (:func:`design`): the friction fit and the presliding angle of the open-loop law
 (:mod:`controllers.lugre_ff`), the angle also kept from hunting on the design model with every
@@ -69,9 +71,7 @@ friction lowered by the tuning's ``friction_low`` (the correction acts in stick 
 friction level below the fit's in sliding it leaves to the presliding angle and ``kappa``);
 ``omega_L`` the tuning's share of ``omega_L,max``; ``k_z`` so that in stick the correction relaxes
 the bristle error at the tuning's rate ``f_z``, ``k_z sigma0 = 2 pi f_z`` (``e`` is ``sigma0 z~``
-there); ``e_max`` the tuning's factor times the largest ``|e|`` of the hunting check on the design
-model with the law in the loop (hold, release, small torque: the residual the law sees when
-nothing is wrong); then ``kappa`` lowered while the margins fail.
+there); the monitor's bounds as above; then ``kappa`` lowered while the margins fail.
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ import numpy as np
 from ceps_ctrl import ops
 from ceps_ctrl import params as P
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
-from ceps_ctrl.params import param
+from ceps_ctrl.params import int_param, param
 from controllers import degrade, lugre_ff, production
 from controllers import design as bench_design
 from controllers import standard_map as SM
@@ -160,6 +160,9 @@ class CorrectionTuning:
         "1", "each residual's bound over the largest it has when nothing is wrong", gt=1,
         typical=(1.2, 10.0),
     )  # fmt: skip
+    f_steer: float = param("Hz", "frequency of the sine steer the balance's bound is measured in", gt=0,
+                           typical=(0.1, 10.0))  # fmt: skip
+    steer_periods: int = int_param("periods of that sine steer", ge=1)
 
 
 @dataclass(frozen=True)
@@ -309,11 +312,36 @@ def windowed_rms(e: np.ndarray, fb: degrade.Fallback, Ts: float) -> float:
     return math.sqrt(peak)
 
 
-def residual_peak(p: Any, bench: bench_design.DesignOptions, law: AssistLaw) -> float:
-    """The largest windowed RMS of ``e`` [N m] (:func:`windowed_rms`) in the hunting check's run on its
-    design model (:func:`controllers.design.hunting_run`, the law in the loop)."""
-    ts = bench_design.hunting_run(p, law, bench.hunting)
-    return windowed_rms(np.asarray(ts["ctrl.e_obs"]), law.params.fallback, law.model.Ts)
+def assist_limit_torque(mp: SM.StandardMapParams) -> float:
+    """The smallest torsion-bar torque [N m] at which the map's boost reaches ``T_max`` at standstill
+    (a breakpoint of the boost table's first row)."""
+    at_limit = [T for T, B in zip(mp.boost.T_tb, mp.boost.T_assist[0], strict=True) if B >= mp.T_max]
+    return float(at_limit[0] if at_limit else mp.boost.T_tb[-1])
+
+
+def residual_peak(
+    p: Any, bench: bench_design.DesignOptions, law: AssistLaw, f_steer: float, periods: int
+) -> float:
+    """The largest windowed RMS of ``e`` [N m] (:func:`windowed_rms`) on the hunting check's design model
+    (:func:`controllers.design.design_model_run`) with the law in the loop, over the hunting check's run
+    and a sine steer at the torque where the boost reaches its limit (:func:`assist_limit_torque`) at
+    ``f_steer`` [Hz] for ``periods`` periods: the residual when nothing is wrong, where the law
+    holds, returns and steers as fast and as hard as it assists."""
+    T_amp = assist_limit_torque(law.params.map)
+    w = 2.0 * math.pi * f_steer
+    runs = (
+        bench_design.hunting_run(p, law, bench.hunting),
+        bench_design.design_model_run(
+            p,
+            law,
+            bench.hunting,
+            lambda t: T_amp * np.sin(w * t),
+            periods / f_steer,
+            f"sine steer {law.name}",
+        ),  # fmt: skip
+    )
+    fb, Ts = law.params.fallback, law.model.Ts
+    return max(windowed_rms(np.asarray(ts["ctrl.e_obs"]), fb, Ts) for ts in runs)
 
 
 def design(
@@ -343,7 +371,7 @@ def design(
     pre, th, th_plant, smooth_tried = lugre_ff.presliding_search(
         p, bench, d, friction, lambda pr: make(d.kappa, pr, math.inf, d.fallback), d.friction_low
     )
-    e_peak = residual_peak(p, bench, make(d.kappa, pre, math.inf, d.fallback))
+    e_peak = residual_peak(p, bench, make(d.kappa, pre, math.inf, d.fallback), ct.f_steer, ct.steer_periods)
     e_max = ct.e_factor * e_peak
     the_law, s, tried = bench_design.lower_until_safe(
         p, bench, lambda k: make(k, pre, e_max, d.fallback), d.kappa
@@ -366,7 +394,8 @@ def design(
         ),
         "e_max": gain(
             e_max, "N*m",
-            f"{ct.e_factor:g} x the largest windowed RMS of e in the hunting check ({e_peak:.4g} N m)",
+            f"{ct.e_factor:g} x the largest windowed RMS of e in the hunting check and a "
+            f"{ct.f_steer:g} Hz sine steer at the assist limit on the design model ({e_peak:.4g} N m)",
         ),
         "e_tw_max": gain(
             e_tw_max, "N*m",

@@ -99,7 +99,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     check_law_name(args.law)
     _choice(args.precision, export_c.PRECISIONS, "--precision")
     _choice(args.parameters, export_c.PARAMETER_MODES, "--parameters")
-    name = args.name or args.law
+    name = args.name or export_c.c_identifier(args.law)  # a kind such as lugre-ff is no C identifier
     if export_c.c_identifier(name) != name:
         raise CepsError(f"--name {name!r}: a C identifier (letters, digits, _; not starting with a digit)")
     plant, src = _plant_params(args.params)

@@ -66,7 +66,9 @@ def quick_laws(plant: Any) -> dict[str, Any]:
     unmonitored = lugre_observer.law(
         lugre_observer.ObserverParams(mp, comp, friction, pre, lugre, corr, tun.fallback)
     )
-    e_peak = lugre_observer.residual_peak(plant, bench, unmonitored)
+    e_peak = lugre_observer.residual_peak(
+        plant, bench, unmonitored, tun.correction.f_steer, tun.correction.steer_periods
+    )
     corr = dataclasses.replace(corr, e_max=tun.correction.e_factor * e_peak)
     ekf = ekf_law.EKFCompensation(kappa=0.8)
     return {

@@ -5,8 +5,8 @@ comparison's nominal sensor noise, then run through the comparison's own bench t
 (:mod:`studies.compare.bench`): the share of the friction-caused mean torque width removed,
 ``1 - |H_law - H_ref| / (H_map - H_ref)`` (:func:`studies.compare.score.removed`, signed, so that
 over-compensation counts against a law) with ``H_ref`` the map on the frictionless plant, at the
-comparison's single point of the first comparison (3 N m, 1 Hz). These are the slowest tests of the
-suite (a design takes 10-20 s).
+comparison's single point of the first comparison (3 N m, 1 Hz), the LuGre law's on the grid
+(its median). These are the slowest tests of the suite (a design takes 10-20 s).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import pytest
 from ceps_ctrl import params as P
 from controllers.design import load_options
 from plant.ceps import load_params
-from plant.friction import frictionless
+from plant.friction import frictionless, scale_friction
 from studies.compare import bench, robustness, score
 from studies.compare import compare as comparison
 from studies.compare.scenario import with_noise
@@ -55,14 +55,59 @@ def _hands_off_and_hold(p, law, sc):
     return ho, rh
 
 
-def test_lugre_removes_60_percent_without_limit_cycle(nominal, scenario):
-    """Default set: the LuGre-observer law removes >= 60 % of the friction-caused torque
-    hysteresis at 1 Hz, and neither the hands-off return nor the hold through centre cycles."""
+# the comparison's Lissajous grid without its 1 and 2 N m rows (at 1 N m the map's loop hardly opens
+# beyond the frictionless one's and most of those loops are unsettled; the median is the headline)
+GRID_AMPLITUDES = (3.0, 5.0)  # N m
+GRID_FREQUENCIES = (0.5, 1.0, 2.0)  # Hz
+
+
+def _grid_median(p, law, map_law, sc) -> float:
+    """The grid median of the share removed (:func:`studies.compare.score.grid_summary`), each point
+    against the map and the map on the frictionless plant, a loop that does not settle (law, map or
+    reference) not scored, as the comparison does."""
+    L = sc.lissajous
+    ref = frictionless(p, sc.frictionless_scale)
+
+    def run(pp, lw, a, f):
+        r = bench.lissajous(pp, lw, a, f, L.settle, L.periods, L.load, sc.integration, False, sc.closure_max,
+                            sc.extra_periods)  # fmt: skip
+        return comparison.friction_width(r), bool(r.metrics["unsettled"])
+
+    values, unsettled = {}, set()
+    for a in GRID_AMPLITUDES:
+        for f in GRID_FREQUENCIES:
+            (H, u), (H_map, u_map), (H_ref, u_ref) = (run(p, law, a, f), run(p, map_law, a, f),
+                                                     run(ref, map_law, a, f))  # fmt: skip
+            values[(a, f)] = score.removed(H, H_map, H_ref)
+            if u or u_map or u_ref:
+                unsettled.add((a, f))
+    g = score.grid_summary(values, unsettled)
+    assert g.scored >= len(values) // 2, (values, unsettled)
+    return g.median
+
+
+def test_lugre_removes_64_percent_on_the_grid_without_limit_cycle(nominal, scenario):
+    """Default set: the corrected LuGre observer law's grid median of the share removed is at least
+    64 % (the open-loop law's before the worm became a lossy gear, on the comparison's grid: 64 %;
+    measured now 80 % on this grid), its margins hold and its passivity condition is met, and neither
+    the hands-off return nor the hold through centre cycles."""
     p, des = nominal
     sc = scenario
-    assert des["lugre"].report["margins"]["pass"]
-    assert _removed(p, des["lugre"].law, des["map"].law, sc) >= 0.60
-    ho, rh = _hands_off_and_hold(p, des["lugre"].law, sc)
+    d = des["lugre"]
+    assert d.report["margins"]["pass"]
+    assert d.report["passivity"]["pass"] and d.report["passivity"]["min_Re_H_over_abs_H"] >= 0.0
+    assert _grid_median(p, d.law, des["map"].law, sc) >= 0.64
+    ho, rh = _hands_off_and_hold(p, d.law, sc)
+    assert not ho.metrics["limit_cycle"] and not rh.metrics["limit_cycle"]
+    assert ho.counters == {"degraded": 0.0} and rh.counters == {"degraded": 0.0}
+
+
+def test_lugre_holds_no_limit_cycle_with_every_friction_30_percent_lower(nominal, scenario):
+    """The law designed for the default set on the plant with every contact's friction x0.7
+    (:func:`plant.friction.scale_friction`), where the open-loop law cycles (measured: a 0.8 deg swing
+    in both): the hands-off return and the hold through centre settle without a limit cycle."""
+    p, des = nominal
+    ho, rh = _hands_off_and_hold(scale_friction(p, 0.7), des["lugre"].law, scenario)
     assert not ho.metrics["limit_cycle"] and not rh.metrics["limit_cycle"]
 
 
@@ -112,24 +157,25 @@ def _raised(scenario, k: float):
     return P.replace(base, **{"worm.mesh.friction.mu_c": k * f.mu_c, "worm.mesh.friction.mu_ba": k * f.mu_ba})
 
 
-def test_lugre_designed_for_raised_worm_friction_still_removes_half(scenario):
-    """The procedure works off the default set: with the worm mesh's mu_c and mu_ba raised by a
-    quarter, the law designed for that plant still removes at least half of its friction-caused
-    torque width (against the map on the same plant). Measured: 73 % (static law 67 %, EKF 70 %)."""
+def test_lugre_designed_for_worm_friction_raised_by_a_quarter_removes_60_percent(scenario):
+    """The procedure works off the default set: with the worm mesh's mu_c and mu_ba raised by a quarter,
+    the law designed for that plant removes at least 60 % of its friction-caused mean torque width,
+    grid median (against the map on the same plant). Measured 84 % (on main before the lossy gear:
+    58 %, its Stribeck curve fitted on a design model that booked the column's friction as torque the
+    worm transmits)."""
     p = _raised(scenario, 1.25)
     des = comparison.designs(p, ("map", "lugre"), load_options(), False)
-    assert _removed(p, des["lugre"].law, des["map"].law, scenario) >= 0.50
+    assert _grid_median(p, des["lugre"].law, des["map"].law, scenario) >= 0.60
 
 
 def test_lugre_designed_for_worm_friction_raised_by_half_removes_half(scenario):
-    """With the worm mesh's friction raised by half the worm is near back-drive locking at low
-    speed (the unassisted column needs 8 N m at 0.02 rad/s); the law designed for that plant still
-    removes half of the friction-caused mean torque width. Measured: 54 % (static law 69 %, EKF
-    56 %). (The first comparison's zero-angle width scored it 38 %: that width is read where the
-    loop of a nearly locked worm is steepest.)"""
+    """With the worm mesh's friction raised by half the worm loses 1.78 N m per N m transmitted
+    back-driven at breakaway (0.40 driving); the law designed for that plant, its lossy gear derived
+    from the mesh, still removes at least half of the friction-caused mean torque width, grid median.
+    Measured 81 % (on main: 53 %)."""
     p = _raised(scenario, 1.5)
     des = comparison.designs(p, ("map", "lugre"), load_options(), False)
-    assert _removed(p, des["lugre"].law, des["map"].law, scenario) >= 0.50
+    assert _grid_median(p, des["lugre"].law, des["map"].law, scenario) >= 0.50
 
 
 def test_ekf_rack_force_tracks_the_true_rack_force(nominal, scenario):

@@ -56,7 +56,8 @@ def builds(laws, tmp_path_factory):
     """Each law exported in double precision (parameters baked in) and compiled."""
     out = {}
     for name, law in laws.items():
-        c = EC.export_law(law.model, law.params, law.xc0(), name, "double", "baked", title=name)
+        prefix = EC.c_identifier(name)  # lugre-ff is no C identifier
+        c = EC.export_law(law.model, law.params, law.xc0(), prefix, "double", "baked", title=name)
         out[name] = (c, EH.build(c, tmp_path_factory.mktemp(f"c_{name}"), OPT))
     return out
 
