@@ -37,7 +37,7 @@ def update(xc, m, p: TickParams):
 
 
 def tick_law(params: TickParams):
-    return SM.map_law_model("tick_law", SM.STATES, OUTPUTS, TickParams, update, params.map, params)
+    return SM.map_law_model("tick_law", SM.STATES + SM.SLEW, OUTPUTS, TickParams, update, params.map, params)
 
 
 def design(p, bench, tuning, base):
