@@ -71,7 +71,7 @@ def initial() -> dict[str, float]:
 
 def monitor(r_f: Any, trip: Any, r: Any, fb: Fallback, Ts: float) -> tuple[Any, Any]:
     """``(r_f[k+1], trip[k+1])`` of the module docstring's monitor [1]."""
-    l_m = 1.0 - math.exp(-2.0 * math.pi * fb.f_monitor * Ts)
+    l_m = 1.0 - ops.exp(-2.0 * math.pi * fb.f_monitor * Ts)  # ops: the bound may be a symbol
     r_next = r_f + l_m * (r - r_f)
     return r_next, ops.fmax(trip, ops.if_else(r_next > fb.r_max, 1.0, 0.0))
 

@@ -13,7 +13,7 @@ from typing import Any
 
 from ceps_ctrl.errors import CepsError
 from controllers import design as bench_design
-from controllers import ekf_law, friction_ff, lugre_observer, nmpc, production, standard_map
+from controllers import dob, ekf_law, friction_ff, lugre_observer, nmpc, production, standard_map
 from controllers.base import AssistLaw, LawSpec
 from plant.parameters import CepsParams
 from plant.sensors import require
@@ -36,6 +36,7 @@ for _spec in (
     lugre_observer.SPEC,
     ekf_law.SPEC,
     nmpc.SPEC,
+    dob.SPEC,
 ):
     register(_spec)
 
