@@ -378,7 +378,7 @@ def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
         "T_f_start": T_f_start, "G_start": G_start, "sign_start": sign_start, **fb_next,
     })  # fmt: skip
     out = {
-        "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, "T_ic": t.T_ic, "T_td": t.T_td, "T_fc": T_fc,
+        "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, **production.term_outputs(t), "T_fc": T_fc,
         "d_hat": d_hat, "T_f_hat": T_f, "T_load_hat": d_hat - T_f, "omega_c_hat": w_Q, **fb_out,
     }  # fmt: skip
     return nxt, out

@@ -210,7 +210,9 @@ def test_cli_exports_a_law_from_its_toml(laws, tmp_path, capsys):
     toml.write_text(P.dump_toml(changed))
     out = tmp_path / "c"
     assert main(["export", "c", "map", "--tuning", str(toml), "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["map.c", "map.h", "map_casadi.c", "map_casadi.h"]
+    # beside them, the folder's record of what ceps-ctrl wrote there (ceps_ctrl.results.OWNERSHIP)
+    listed = sorted(p.name for p in out.iterdir())
+    assert listed == [".ceps-ctrl-files.json", "map.c", "map.h", "map_casadi.c", "map_casadi.h"]
     consts = {
         abs(float(v))
         for v in re.findall(r"=(-?[0-9.]+(?:e[-+][0-9]+)?);", (out / "map_casadi.c").read_text())

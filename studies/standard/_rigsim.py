@@ -19,9 +19,11 @@ from typing import Any
 import numpy as np
 
 from ceps_ctrl.errors import CepsError, SimulationError
+from ceps_ctrl.integrators import rtol_problem
 from ceps_ctrl.model import Model
 from ceps_ctrl.params import param
 from ceps_ctrl.progress import bar as progress_bar
+from ceps_ctrl.signals import default_in_worker
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,10 @@ class RigIntegration:
 
     rtol: float = param("1", "relative tolerance", gt=0, lt=1)
     atol: float = param("1", "absolute tolerance of the scaled states", gt=0, lt=1)
+
+    def validate(self) -> list[str]:
+        why = rtol_problem(self.rtol)  # CVODES's error test is as bounded by round-off
+        return [why] if why else []
 
 
 @dataclass
@@ -122,7 +128,7 @@ def run_cases(
                 out.append(fn(c))
                 bar.update()
             return out
-        with ProcessPoolExecutor(max_workers=jobs) as ex:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=default_in_worker) as ex:
             for r in ex.map(fn, cases):
                 out.append(r)
                 bar.update()
