@@ -123,8 +123,12 @@ INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in SENSORS)
 class NominalColumn:
     """The column's nominal inverse model (module docstring), at the column."""
 
-    J_c: float = param("kg*m^2", "column inertia (the design model's rigid column)", gt=0, typical=(0.01, 1.0))
-    B_c: float = param("N*m*s/rad", "column viscous damping (the lumped friction's b)", ge=0, typical=(0.0, 1.0))
+    J_c: float = param(
+        "kg*m^2", "column inertia (the design model's rigid column)", gt=0, typical=(0.01, 1.0)
+    )
+    B_c: float = param(
+        "N*m*s/rad", "column viscous damping (the lumped friction's b)", ge=0, typical=(0.0, 1.0)
+    )
 
 
 @dataclass(frozen=True)
@@ -142,11 +146,12 @@ class Separation:
     kappa: float = param("1", "share of the friction part compensated", ge=0, le=1.5, typical=(0.0, 1.0))
     omega_g: float = param("rad/s", "column speed below which the column is taken as stuck", gt=0,
                            typical=(1e-4, 0.1))  # fmt: skip
-    omega_0: float = param("rad/s", "column speed of the smoothed sign tanh(w / w_0)", gt=0, typical=(1e-3, 1.0))
-    rho_max: float = param("1", "largest friction as a multiple of the model's breakaway", gt=0, typical=(1.0, 5.0))
+    omega_0: float = param(
+        "rad/s", "column speed of the smoothed sign tanh(w / w_0)", gt=0, typical=(1e-3, 1.0)
+    )
+    rho_max: float = param("1", "largest friction as a multiple of the model's", gt=0, typical=(1.0, 5.0))
     load_eps: float = param("N*m", "smoothing width of the load term's clip", gt=0, typical=(1e-3, 1.0))
     gamma: float = param("1", "weight of a reversal's measured friction size against the last", gt=0, le=1)
-    fast: float = param("1", "1 sign from the map's speed", ge=0)
 
 
 @dataclass(frozen=True)
@@ -179,14 +184,19 @@ class DOBTuning:
     order: int = int_param("order of the Q filter (equal first-order stages)", ge=1, le=6)
     f_Q_candidates: tuple = array_param("Hz", "Q-filter bandwidths tried, the largest that passes wins", gt=0)
     noise_max: float = param(
-        "N*m", "largest noise (1 sigma) the compensation may add at rest, at the column", gt=0, typical=(1e-3, 1.0)
+        "N*m",
+        "largest noise (1 sigma) the compensation may add at rest, at the column",
+        gt=0,
+        typical=(1e-3, 1.0),
     )
     kappa: float = param("1", "share of the friction part compensated (lowered while margins fail)", ge=0,
                          le=1.5)  # fmt: skip
     noise_factor: float = param("1", "the stuck speed w_g in standard deviations of w_Q's noise", gt=0)
     rho_max: float = param("1", "largest friction as a multiple of the model's", gt=0, typical=(1.0, 5.0))
     load_eps: float = param("N*m", "smoothing width of the load term's clip", gt=0, typical=(1e-3, 1.0))
-    omega_0: float = param("rad/s", "column speed of the smoothed sign tanh(w / w_0)", gt=0, typical=(1e-3, 1.0))
+    omega_0: float = param(
+        "rad/s", "column speed of the smoothed sign tanh(w / w_0)", gt=0, typical=(1e-3, 1.0)
+    )
     gamma: float = param("1", "weight of a reversal's measured friction size against the last", gt=0, le=1)
     n_sigma: float = param("1", "the twist check's allowance in standard deviations of its noise", gt=0)
     nu_floor: float = param("N*m", "the twist check's allowance at zero torque at least", gt=0)
@@ -289,15 +299,16 @@ def states(order: int) -> tuple[Signal, ...]:
         Signal("p_prev", "N*m", "torsion-bar plus motor torque of the last sample"),
         Signal("theta_sw_prev", "rad", "steering angle of the last sample"),
         *(Signal(f"q_d{i + 1}", "N*m", f"Q filter stage {i + 1} of the disturbance") for i in range(order)),
-        *(Signal(f"q_w{i + 1}", "rad/s", f"Q filter stage {i + 1} of the column speed") for i in range(order)),
-        Signal("T_f", "N*m", "friction part of the disturbance"),
+        *(
+            Signal(f"q_w{i + 1}", "rad/s", f"Q filter stage {i + 1} of the column speed")
+            for i in range(order)
+        ),
         Signal("rho", "1", "the plant's friction as a multiple of the model's, measured"),
         Signal("G_prev", "N*m", "the friction model's magnitude of the last sample"),
         Signal("t_on", "s", "time since the ECU started (up to T_arm)"),
-        Signal("t_rev", "s", "time since the column last reversed (up to 2 T_w)"),
+        Signal("t_rev", "s", "time since the column last reversed (up to 2 h)"),
         Signal("in_window", "1", "1 while the window of a stick or reversal is open"),
         Signal("d_start", "N*m", "disturbance estimate when the window opened"),
-        Signal("T_f_start", "N*m", "friction part when the window opened"),
         Signal("G_start", "N*m", "the friction model's magnitude when the window opened"),
         Signal("sign_start", "1", "direction of the column speed when the window opened"),
     )
@@ -311,6 +322,7 @@ OUTPUTS = (
         Signal("T_f_hat", "N*m", "friction part of the disturbance"),
         Signal("T_load_hat", "N*m", "load part of the disturbance"),
         Signal("omega_c_hat", "rad/s", "column speed through the Q filter"),
+        Signal("rho_hat", "1", "the plant's friction as a multiple of the model's, measured"),
     )
     + degrade.OUTPUTS
 )
@@ -325,21 +337,30 @@ def _cascade(x: Any, xc: Vars, prefix: str, a: Any, order: int, nxt: dict[str, A
     return x
 
 
+def disturbance(
+    xc: Vars, m: Vars, mp: SM.StandardMapParams, nom: NominalColumn, a: Any, order: int, nxt: dict[str, Any]
+) -> tuple[Any, Any, Any]:
+    """The observer (module docstring): ``(d_hat, w_Q, w)`` [N m, rad/s, rad/s] of this sample, the filter
+    stages and the last sample's speed and torque into ``nxt``."""
+    Ts = 1.0 / mp.sample_rate
+    w = (m.theta_m_s - xc.theta_m_prev) / (mp.n_w * Ts)
+    u = xc.p_prev - nom.J_c * (w - xc.w_prev) / Ts - nom.B_c * 0.5 * (w + xc.w_prev)
+    d_hat = _cascade(u, xc, "q_d", a, order, nxt)
+    w_Q = _cascade(0.5 * (w + xc.w_prev), xc, "q_w", a, order, nxt)
+    nxt.update({"w_prev": w, "p_prev": m.T_tb_s + mp.n_w * mp.k_t * m.i_m_s})
+    return d_hat, w_Q, w
+
+
 def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
     """One ECU step (module docstring); ``order`` is structural (the filter's states)."""
     t = production_terms(xc, m, p.map, p.compensators)
-    mp, nom, f, s, tw = p.map, p.nominal, p.friction, p.separation, p.twist
+    mp, f, s, tw = p.map, p.friction, p.separation, p.twist
     Ts = 1.0 / mp.sample_rate
     nxt: dict[str, Any] = {}
-    # the inverse model at sample k - 1 (central differences)
-    w = (m.theta_m_s - xc.theta_m_prev) / (mp.n_w * Ts)
-    p_now = m.T_tb_s + mp.n_w * mp.k_t * m.i_m_s
-    u = xc.p_prev - nom.J_c * (w - xc.w_prev) / Ts - nom.B_c * 0.5 * (w + xc.w_prev)
     a = stage_pole(p.q.f_Q, order, Ts)
     d_prev, w_Q_prev = xc[f"q_d{order}"], xc[f"q_w{order}"]
-    d_hat = _cascade(u, xc, "q_d", a, order, nxt)
-    w_Q = _cascade(0.5 * (w + xc.w_prev), xc, "q_w", a, order, nxt)
-    # the window: stuck, or within h of a reversal (predicted or past); armed once the filter has settled
+    d_hat, w_Q, w = disturbance(xc, m, mp, p.nominal, a, order, nxt)
+    # the window: stuck, or within h of a reversal (coming or past); armed once the filter has settled
     h, T_arm = half_window(a, order, Ts), arm_time(a, order, Ts)
     t_rev = ops.if_else(w_Q * w_Q_prev < 0, 0.0, ops.fmin(xc.t_rev + Ts, 2.0 * h))
     coming = w_Q * (w_Q + h * (w_Q - w_Q_prev) / Ts) < 0
@@ -347,39 +368,36 @@ def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
     window = ops.if_else(armed * ((t_rev < h) + coming + (ops.fabs(w_Q) < s.omega_g)) > 0, 1.0, 0.0)
     opening = window * (1.0 - xc.in_window) > 0.5
     d_start = ops.if_else(opening, d_prev, xc.d_start)
-    T_f_start = ops.if_else(opening, xc.T_f, xc.T_f_start)
     G_start = ops.if_else(opening, xc.G_prev, xc.G_start)
     sign_start = ops.if_else(opening, ops.sign(w_Q_prev), xc.sign_start)
-    # the friction model's shape and bound at the assist the map commands
-    L = lumped_column.load_term(t.map.T_boost, f, s.load_eps)
-    G = lumped_column.stribeck(w_Q, f) + L + f.b * ops.fabs(w_Q)
-    bound = s.rho_max * (f.T_s + L)
+    # the model's friction magnitude at the filtered speed and the assist the map commands
+    G = lumped_column.steady_torque(ops.fabs(w_Q), t.map.T_boost, f, s.load_eps, 1.0)
     closing = (1.0 - window) * xc.in_window > 0.5
     reversed_ = ops.sign(w_Q) * sign_start < 0
-    rho_meas = ops.fabs(d_hat - d_start) / (G + G_start)
-    rho = ops.if_else(closing * reversed_ > 0.5, (1 - s.gamma) * xc.rho + s.gamma * ops.fmin(rho_meas, s.rho_max), xc.rho)
-    w_f = ops.if_else(s.fast > 0.5, t.map.omega_m / mp.n_w, w_Q)
-    G_f = lumped_column.stribeck(w_f, f) + L + f.b * ops.fabs(w_f)
-    T_f_raw = rho * ops.tanh(w_f / s.omega_0) * G_f
-    T_f = T_f_raw
+    rho_meas = ops.fmin(ops.fabs(d_hat - d_start) / (G + G_start), s.rho_max)
+    rho = ops.if_else(closing * reversed_ > 0.5, (1.0 - s.gamma) * xc.rho + s.gamma * rho_meas, xc.rho)
+    # the friction at the map's column speed (not delayed by Q), at the measured size
+    w_f = t.map.omega_m / mp.n_w
+    T_f = rho * lumped_column.steady_torque(w_f, t.map.T_boost, f, s.load_eps, ops.tanh(w_f / s.omega_0))
     T_fc = s.kappa * T_f
     # the twist check of the torque sensor
     theta_c = m.theta_m_s / mp.n_w
     w_sw = (m.theta_sw_s - xc.theta_sw_prev) / Ts
     nu = m.T_tb_s - tw.k_tb * (m.theta_sw_s - theta_c) - tw.c_tb * (w_sw - w)
-    r = ops.fmax((nu / (tw.nu_0 + tw.k_tol * ops.fabs(m.T_tb_s))) ** 2, (T_f_raw / bound) ** 2)
+    r = (nu / (tw.nu_0 + tw.k_tol * ops.fabs(m.T_tb_s))) ** 2
     i_law = SM.command(t.T_column + T_fc, mp)["i_tgt"]
     i_map = SM.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
     fb_next, fb_out, i_tgt = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
     nxt.update(t.nxt)
     nxt.update({
-        "w_prev": w, "p_prev": p_now, "theta_sw_prev": m.theta_sw_s, "T_f": T_f, "rho": rho, "G_prev": G,
-        "t_on": ops.fmin(xc.t_on + Ts, T_arm), "t_rev": t_rev, "in_window": window, "d_start": d_start,
-        "T_f_start": T_f_start, "G_start": G_start, "sign_start": sign_start, **fb_next,
+        "theta_sw_prev": m.theta_sw_s, "rho": rho, "G_prev": G, "t_on": ops.fmin(xc.t_on + Ts, T_arm),
+        "t_rev": t_rev, "in_window": window, "d_start": d_start, "G_start": G_start, "sign_start": sign_start,
+        **fb_next,
     })  # fmt: skip
     out = {
         "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, **production.term_outputs(t), "T_fc": T_fc,
-        "d_hat": d_hat, "T_f_hat": T_f, "T_load_hat": d_hat - T_f, "omega_c_hat": w_Q, **fb_out,
+        "d_hat": d_hat, "T_f_hat": T_f, "T_load_hat": d_hat - T_f, "omega_c_hat": w_Q, "rho_hat": rho,
+        **fb_out,
     }  # fmt: skip
     return nxt, out
 
@@ -420,9 +438,14 @@ def twist_check(p: Any, mp: SM.StandardMapParams, tuning: DOBTuning) -> TwistChe
 def margins_pass(rows: list[dict[str, Any]], pts: bench_design.DesignPoints, reserve: float) -> bool:
     """Every row of :func:`controllers.design.all_margins` stable with ``gm_min_db``; ``pm_min + reserve``
     at rest and presliding, ``pm_min`` in sliding (module docstring)."""
+
     def ok(r: dict[str, Any]) -> bool:
         pm = math.degrees(pts.pm_min + (0.0 if r["regime"] == "sliding" else reserve))
-        return bool(r.get("stable")) and r.get("pm_deg", -math.inf) >= pm and r.get("gm_db", -math.inf) >= pts.gm_min_db
+        return (
+            bool(r.get("stable"))
+            and r.get("pm_deg", -math.inf) >= pm
+            and r.get("gm_db", -math.inf) >= pts.gm_min_db
+        )
 
     return bool(rows) and all(ok(r) for r in rows)
 
@@ -441,8 +464,14 @@ def design(
     def make(f_Q: float, kappa: float) -> AssistLaw:
         q = QFilter(order=tuning.order, f_Q=f_Q)
         w_g = speed_resolution(p, mp, q, tuning.noise_factor)
-        sep = Separation(kappa=kappa, omega_g=w_g, omega_0=tuning.omega_0, rho_max=tuning.rho_max,
-                         load_eps=tuning.load_eps, gamma=tuning.gamma, fast=1.0)
+        sep = Separation(
+            kappa=kappa,
+            omega_g=w_g,
+            omega_0=tuning.omega_0,
+            rho_max=tuning.rho_max,
+            load_eps=tuning.load_eps,
+            gamma=tuning.gamma,
+        )
         return SPEC.law(DOBParams(mp, comp, nom, q, friction, sep, tw, tuning.fallback))
 
     tried, chosen = [], None
@@ -465,8 +494,10 @@ def design(
         chosen = float(min(tuning.f_Q_candidates))
     the_law, s, kappa_tried = bench_design.lower_until_safe(p, bench, lambda k: make(chosen, k), tuning.kappa)
     prm = the_law.params
-    q_src = (f"the largest candidate of controllers/params/dob.toml whose noise at rest is within "
-             f"{tuning.noise_max:g} N m, that meets the margins at every design point and does not hunt")
+    q_src = (
+        f"the largest candidate of controllers/params/dob.toml whose noise at rest is within "
+        f"{tuning.noise_max:g} N m, that meets the margins at every design point and does not hunt"
+    )
     gains = {
         **prod.report["gains"],
         **bench_design.friction_gains(friction),
