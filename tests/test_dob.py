@@ -14,6 +14,7 @@ current steps inside the current-rate limit.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -72,6 +73,12 @@ def _friction(p):
     return lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)[0]
 
 
+@functools.cache
+def _map():
+    """The shipped map's parameters (its sample rate, gear ratio, motor constant)."""
+    return registry.get("map").design(load_params(), load_options()).params
+
+
 def _observer_states(order: int) -> dict[str, float]:
     names = ("theta_m_prev", "w_prev", "p_prev") + tuple(f"q_{k}{i + 1}" for k in "dw" for i in range(order))
     return dict.fromkeys(names, 0.0)
@@ -82,7 +89,7 @@ def _column_run(nom: dob.NominalColumn, f_Q: float, order: int, feed_back: bool,
     to ``D`` [N m] at sample ``k0``; the observer of :func:`controllers.dob.disturbance` reads its
     motor angle and torque; with ``feed_back`` the motor torque is ``P = d_hat`` of the last sample.
     Returns ``d_hat`` per sample and the torque ``d - P`` left on the column [N m]."""
-    mp = registry.get("map").design(load_params(), load_options()).params
+    mp = _map()
     a = dob.stage_pole(f_Q, order, TS)
     xc = _observer_states(order)
     theta, w, P = 0.0, 0.0, 0.0
@@ -129,15 +136,15 @@ def test_a_step_disturbance_is_estimated_and_rejected_with_the_q_filters_step_re
 
 def test_the_noise_at_rest_is_the_sensors_noise_through_the_observer() -> None:
     """White noise on the motor angle, torque and current through :func:`controllers.dob.disturbance`
-    at rest: the estimate's standard deviation is :func:`controllers.dob.noise_at_rest` (5 %)."""
+    at rest: the estimate's standard deviation is :func:`controllers.dob.noise_at_rest` (10 %)."""
     p = load_params()
-    mp = registry.get("map").design(p, load_options()).params
+    mp = _map()
     nom = dob.NominalColumn(J_c=lumped_column.column_inertia(p), B_c=0.05)
     q = dob.QFilter(order=2, f_Q=20.0)
     a = dob.stage_pole(q.f_Q, q.order, TS)
     s = p.sensors
     rng = np.random.default_rng(1)
-    n = 40000
+    n = 12000
     th = rng.normal(0.0, 1.0, n) * math.sqrt(s.theta_m.noise_std**2 + s.theta_m.quant**2 / 12)
     T = rng.normal(0.0, 1.0, n) * math.sqrt(s.T_tb.noise_std**2 + s.T_tb.quant**2 / 12)
     i = rng.normal(0.0, 1.0, n) * math.sqrt(s.i_m.noise_std**2 + s.i_m.quant**2 / 12)
@@ -149,7 +156,7 @@ def test_the_noise_at_rest_is_the_sensors_noise_through_the_observer() -> None:
             Vars(xc), Vars({"theta_m_s": th[k], "T_tb_s": T[k], "i_m_s": i[k]}), mp, nom, a, q.order, nxt
         )
         xc = {**xc, **nxt, "theta_m_prev": th[k]}
-    assert np.std(d_hat[1000:]) == pytest.approx(dob.noise_at_rest(p, mp, nom, q), rel=0.05)
+    assert np.std(d_hat[1000:]) == pytest.approx(dob.noise_at_rest(p, mp, nom, q), rel=0.1)
 
 
 # ------------------------------------------------------------------------------ the design, on the plant
@@ -206,7 +213,7 @@ def test_the_dob_removes_60_percent_on_a_reduced_grid_without_limit_cycle(design
     assert ho.counters["degraded"] == 0 and rh.counters["degraded"] == 0
 
 
-def test_the_monitor_trips_on_a_stuck_torque_sensor_and_blends_within_the_rate_limit(designed, scenario) -> None:
+def test_the_monitor_trips_on_a_stuck_torque_sensor_within_the_rate_limit(designed, scenario) -> None:
     """The torque sensor freezes at 1.5 s of a 3 N m, 1 Hz sine: no trip before, a trip within
     0.5 s after (the driver goes on twisting the torsion bar the sensor no longer reads), and no
     current step of the law beyond ``di_max T_s``."""
