@@ -24,73 +24,70 @@ discrete response is ``1/sqrt(2)`` at the declared bandwidth ``f_Q`` (:func:`sta
 delay at low frequency is ``D = n a T_s / (1 - a)`` (:func:`group_delay`).
 
 **Friction apart from load.** Fed back whole, ``d_hat`` cancels the rack load with the friction:
-the driver would feel neither the road nor the assist's characteristic. The friction part is
-separated by where the disturbance changes:
+the driver would feel neither the road nor the assist's characteristic. The friction is therefore
+taken from the disturbance where it alone changes, and only its *size* is measured: where the
+column **reverses**, its load is at an extreme and changes only to second order, while the
+friction jumps from one sign to the other. A window opens while ``|w_Q| < w_g`` (the column stuck)
+or within ``h`` (:func:`half_window`) of a sign change of ``w_Q``, coming (predicted from its
+slope) or past; at its opening ``d_start = d_hat`` and ``G_start = G`` are kept, with the friction
+model's magnitude at the filtered speed (:func:`plant.lumped_column.steady_torque`: the Stribeck
+curve, the load-dependent part at the map's boost ``T_a`` and the viscous part)::
 
-* the load is a function of where the column is (the rack's spring, the tyres' aligning torque
-  through the rack's travel): **while the column does not move its load does not change**, so
-  every change of the disturbance then is friction (the static friction taking up what the driver
-  and the assist apply);
-* where the column **reverses**, its load is at an extreme and changes only to second order, while
-  the friction jumps from one sign to the other: over the window ``T_w = 2 D`` after the reversal
-  (the reversal seen in ``w_Q``, delayed like ``d_hat``) the filtered load's rise and fall cancel,
-  and the change of ``d_hat`` is the friction's jump;
-* while it **slides**, friction follows the lumped friction model's shape
-  (:mod:`plant.lumped_column`: the Stribeck curve and the load-dependent part)
-  ``G(w, T_a) = g(w) + L(T_a) + b |w|`` at the size the observer measured, and every other change of
-  the disturbance is load.
+    G = g(|w_Q|) + L(T_a) + b |w_Q|                                                      [N m]
 
-So, with the window open while ``|w_Q| < w_g`` (the column stuck) or for ``T_w`` after a sign
-change of ``w_Q``::
+When the window closes on a reversal, the jump ``|d_hat - d_start| = rho (G + G_start)`` gives the
+plant's friction as a multiple ``rho`` of the model's, averaged over reversals and bounded::
 
-    in the window:       T_f = T_f,start + (d_hat - d_hat,start)
-    closing it, reversed: T_f = sign(w_Q) |d_hat - d_hat,start| G / (G + G_start)
-                         (the jump |T_f,after - T_f,before| = rho (G_before + G_after) gives the
-                          plant's friction as a multiple rho of the model's; what came before is
-                          forgotten, so no error of the last estimate carries over)
-    closing it, not reversed: as in the window
-    sliding:             T_f = T_f,prev G / G_prev           (the shape, at the measured size)
-    T_f = clip(T_f, +-rho_max (T_s + L(T_a)))                the largest friction the model allows
+    rho <- (1 - gamma) rho + gamma min(|d_hat - d_start| / (G + G_start), rho_max)        [1]
 
-and the law adds ``T_fc = kappa T_f`` to the production compensators' column command
-(:func:`controllers.production.production_terms`). The size of the friction is measured every
-reversal, so a plant whose friction differs from the design model's is compensated at its own
-friction; only the shape comes from the model. ``w_g`` is the smallest speed that a motor-angle
-count or the sensor noise does not reach through ``Q`` (:func:`speed_resolution`). In the first
-``T_arm`` (the filter settling after the ECU starts) nothing is booked as friction.
+and the law compensates the model's static curve at that size, from the map's filtered column
+speed ``w = omega_m / n_w`` (not delayed by Q), the sign smoothed::
 
-**Limits.** A load that changes while the column stands still (the vehicle's aligning torque
-building up through the tyres' relaxation while the wheel is held, a rack force from the road on a
-stuck column) is booked as friction and compensated, within the bound; the road feel that a
-sticking column would have blocked anyway is then passed on. Friction whose shape differs from the
-model's (a power-flow-dependent loss, a direction-dependent friction) is compensated at the size of
-its jumps, not its own shape. The disturbance estimate lags by ``D``; a reversal quicker than the
-window is resolved only in part. A torque-sensor error is, for the observer, a disturbance like any
-other; it is caught by the monitor below.
+    T_f  = rho (tanh(w / w_0) (g(w) + L(T_a)) + b w)                                      [N m]
+    T_fc = kappa T_f,    added to the production compensators' column command
+                         (:func:`controllers.production.production_terms`)
 
-**Monitor and fallback** (:mod:`controllers.degrade`). The statistic is the larger of (a) the
-twist check of the torque sensor against the steering-angle sensor (the torsion bar of the
-components, ``k_tb``, ``c_tb``)::
+So a plant whose friction differs from the design model's is compensated at its own friction;
+only the shape comes from the model. ``w_g`` is the smallest speed that a motor-angle count or the
+sensor noise does not reach through ``Q`` (:func:`speed_resolution`). In the first ``T_arm``
+(:func:`arm_time`, the filter settling after the ECU starts) no window opens and ``rho = 1``.
+
+**Limits.** The load's change over the window (second order in the window's length at a reversal;
+at a large amplitude and a stiff rack it is still a share of the jump) is booked as friction, so
+the measured size is biased where the load is large against the friction. Friction whose shape
+differs from the model's (a power-flow-dependent loss) is compensated at the size of its jumps,
+not its own shape. A reversal quicker than the window is resolved only in part. A torque-sensor
+error is, for the observer, a disturbance like any other; it is caught by the monitor below.
+
+**Monitor and fallback** (:mod:`controllers.degrade`). The statistic is the twist check of the
+torque sensor against the motor angle and the steering-angle sensor across the torsion bar of the
+components (``k_tb``, ``c_tb``)::
 
     nu = T_tb_s - k_tb (theta_sw_s - theta_c) - c_tb (w_sw - w)                         [N m]
-    r_tb = (nu / (nu_0 + k_tol |T_tb_s|))^2
+    r  = (nu / (nu_0 + k_tol |T_tb_s|))^2                                                [1]
 
-with ``nu_0`` the sensors' noise through it (``n_sigma`` standard deviations, at least a floor) and
-``k_tol`` the tolerance of the stiffness and the sensor's gain, and (b) the friction estimate before
-its clip over its bound, ``(T_f / (rho_max (T_s + L)))^2``: a disturbance the observer would book
-as more friction than the column can have. The fallback blends to the map (its boost and damping
-alone) once the low-passed statistic exceeds ``r_max``.
+with ``nu_0`` the sensors' noise through it (``n_sigma`` standard deviations, at least
+``nu_floor``, :func:`twist_noise`) and ``k_tol`` the tolerance of the stiffness and the sensor's
+gain. The fallback blends to the map (its boost and damping alone) once the low-passed statistic
+exceeds ``r_max``.
 
 **Design** (:func:`design`): the production compensators (:func:`controllers.production.design`);
 the nominal column and the lumped friction from the design model; the Q filter's order from the
-tuning file and its bandwidth the largest of the tuning's candidates that keeps the compensation's
-noise at rest within ``noise_max`` (:func:`noise_at_rest`), meets the margins of
-:func:`controllers.design.all_margins` (rest, presliding and sliding, broken at the torque sensor
-and at the current command: every point stable with ``gm_min_db``, ``pm_min`` plus the bench's
-``pm_reserve`` at rest and presliding, where the observer closes its loop, ``pm_min`` in sliding,
-where the observer is idle and the friction term uses the reserve the production design kept for
-it) and does not hunt on the design model (:func:`controllers.design.hunting`); then ``kappa`` is
-lowered while the margins fail (:func:`controllers.design.lower_until_safe`).
+tuning file and its bandwidth the largest of the tuning's candidates that keeps the estimate's
+noise at rest (times ``kappa``) within ``noise_max`` (:func:`noise_at_rest`: a reversal's jump
+must stand out of it), meets the margins of :func:`controllers.design.all_margins` (rest,
+presliding and sliding, broken at the torque sensor and at the current command: every point
+stable with ``gm_min_db``, ``pm_min`` plus the bench's ``pm_reserve`` at rest and presliding,
+``pm_min`` in sliding) and does not hunt on the design model (:func:`controllers.design.hunting`);
+then ``kappa`` is lowered while the margins fail (:func:`controllers.design.lower_until_safe`).
+The Q filter reaches the command only through ``rho``, held between reversals, so the linearised
+margins hardly change with ``f_Q``: with the shipped candidates the noise bound decides it.
+
+**References.** The disturbance observer with a Q filter on the nominal inverse model: K. Ohnishi,
+M. Shibata, T. Murakami, "Motion control for advanced mechatronics", IEEE/ASME Trans.
+Mechatronics 1(1), 1996; T. Umeno, Y. Hori, "Robust speed control of DC servomotors using modern
+two degrees-of-freedom controller design", IEEE Trans. Industrial Electronics 38(5), 1991. The
+lumped friction and its static curve: :mod:`plant.lumped_column`.
 """
 
 from __future__ import annotations
@@ -103,12 +100,10 @@ from typing import Any
 import numpy as np
 
 from ceps_ctrl import ops
-from ceps_ctrl import params as P
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
-from ceps_ctrl.params import array_param, int_param, param
-from controllers import degrade, friction_ff, production
+from ceps_ctrl.params import array_param, array_shape, int_param, param
+from controllers import degrade, friction_ff, production, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, LawSpec, Tuning
 from controllers.production import Compensators, production_terms
 from plant import lumped_column
@@ -167,7 +162,7 @@ class TwistCheck:
 
 @dataclass(frozen=True)
 class DOBParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     compensators: Compensators
     nominal: NominalColumn
     q: QFilter
@@ -207,8 +202,9 @@ class DOBTuning:
 # ------------------------------------------------------------------------------------ the filter
 def stage_pole(f_Q: Any, order: int, Ts: float) -> Any:
     """The pole ``a`` [1] of each of ``order`` equal stages ``(1 - a) / (1 - a z^-1)`` whose cascade is
-    ``1/sqrt(2)`` at ``f_Q`` [Hz]: with ``c = 2^(-1/n)``, ``x = cos(2 pi f_Q T_s)``, ``|1 - a|^2 = c |e^{jwT} -
-    a|^2`` gives ``(1 - c) a^2 - 2 (1 - c x) a + (1 - c) = 0`` and ``a`` its root inside the unit circle."""
+    ``1/sqrt(2)`` at ``f_Q`` [Hz]: with ``c = 2^(-1/n)``, ``x = cos(2 pi f_Q T_s)``,
+    ``|1 - a|^2 = c |e^{jwT} - a|^2`` gives ``(1 - c) a^2 - 2 (1 - c x) a + (1 - c) = 0`` and ``a``
+    its root inside the unit circle."""
     c = 2.0 ** (-1.0 / order)
     b = 1.0 - c * ops.cos(2.0 * math.pi * f_Q * Ts)
     return (b - ops.sqrt(b * b - (1.0 - c) ** 2)) / (1.0 - c)
@@ -258,7 +254,7 @@ def _sigma(s: Any) -> float:
     return math.sqrt(s.noise_std**2 + s.quant**2 / 12.0)
 
 
-def noise_at_rest(p: Any, mp: SM.StandardMapParams, nom: NominalColumn, q: QFilter) -> float:
+def noise_at_rest(p: Any, mp: standard_map.StandardMapParams, nom: NominalColumn, q: QFilter) -> float:
     """Noise (1 sigma) of ``d_hat`` [N m] from the sensors' noise and quantisation, white: the torque and
     current through Q, the motor angle through the inverse model's differences and Q (module docstring)."""
     Ts = 1.0 / mp.sample_rate
@@ -273,7 +269,7 @@ def noise_at_rest(p: Any, mp: SM.StandardMapParams, nom: NominalColumn, q: QFilt
     return math.sqrt(torque * float(np.sum(h_q**2)) + _sigma(s.theta_m) ** 2 * float(np.sum(h_th**2)))
 
 
-def speed_resolution(p: Any, mp: SM.StandardMapParams, q: QFilter, factor: float) -> float:
+def speed_resolution(p: Any, mp: standard_map.StandardMapParams, q: QFilter, factor: float) -> float:
     """The stuck speed ``w_g`` [rad/s]: ``factor`` standard deviations of ``w_Q``'s noise, and at least the
     peak of ``w_Q`` after one count of the motor angle (so that neither closes the window at rest)."""
     Ts = 1.0 / mp.sample_rate
@@ -283,7 +279,7 @@ def speed_resolution(p: Any, mp: SM.StandardMapParams, q: QFilter, factor: float
     return max(factor * _sigma(s) * math.sqrt(float(np.sum(h**2))), count, 1e-12)
 
 
-def twist_noise(p: Any, mp: SM.StandardMapParams) -> float:
+def twist_noise(p: Any, mp: standard_map.StandardMapParams) -> float:
     """Noise (1 sigma) of the twist check's residual ``nu`` [N m]: torque sensor, steering angle and
     motor angle through ``k_tb`` and, differenced, through ``c_tb`` (module docstring)."""
     s, tb = p.sensors, p.torsion_bar
@@ -338,7 +334,13 @@ def _cascade(x: Any, xc: Vars, prefix: str, a: Any, order: int, nxt: dict[str, A
 
 
 def disturbance(
-    xc: Vars, m: Vars, mp: SM.StandardMapParams, nom: NominalColumn, a: Any, order: int, nxt: dict[str, Any]
+    xc: Vars,
+    m: Vars,
+    mp: standard_map.StandardMapParams,
+    nom: NominalColumn,
+    a: Any,
+    order: int,
+    nxt: dict[str, Any],
 ) -> tuple[Any, Any, Any]:
     """The observer (module docstring): ``(d_hat, w_Q, w)`` [N m, rad/s, rad/s] of this sample, the filter
     stages and the last sample's speed and torque into ``nxt``."""
@@ -385,8 +387,8 @@ def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
     w_sw = (m.theta_sw_s - xc.theta_sw_prev) / Ts
     nu = m.T_tb_s - tw.k_tb * (m.theta_sw_s - theta_c) - tw.c_tb * (w_sw - w)
     r = (nu / (tw.nu_0 + tw.k_tol * ops.fabs(m.T_tb_s))) ** 2
-    i_law = SM.command(t.T_column + T_fc, mp)["i_tgt"]
-    i_map = SM.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
+    i_law = standard_map.command(t.T_column + T_fc, mp)["i_tgt"]
+    i_map = standard_map.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
     fb_next, fb_out, i_tgt = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
     nxt.update(t.nxt)
     nxt.update({
@@ -413,7 +415,7 @@ def dob(params: DOBParams) -> DiscreteModel:
         param_cls=DOBParams,
         update=partial(update, order=order),
         Ts=1.0 / params.map.sample_rate,
-        structure={"table": repr(P.array_shape(params.map.boost.T_assist)), "order": str(order)},
+        structure={"table": repr(array_shape(params.map.boost.T_assist)), "order": str(order)},
         concrete=params,
     )
 
@@ -429,7 +431,7 @@ def nominal_column(p: Any, friction: ColumnFriction) -> NominalColumn:
     return NominalColumn(J_c=lumped_column.column_inertia(p), B_c=friction.b)
 
 
-def twist_check(p: Any, mp: SM.StandardMapParams, tuning: DOBTuning) -> TwistCheck:
+def twist_check(p: Any, mp: standard_map.StandardMapParams, tuning: DOBTuning) -> TwistCheck:
     """The twist check: the components' torsion bar, the allowance from the sensors' noise."""
     nu_0 = max(tuning.nu_floor, tuning.n_sigma * twist_noise(p, mp))
     return TwistCheck(k_tb=p.torsion_bar.k_tb, c_tb=p.torsion_bar.c_tb, nu_0=nu_0, k_tol=tuning.k_tol)
@@ -451,7 +453,10 @@ def margins_pass(rows: list[dict[str, Any]], pts: bench_design.DesignPoints, res
 
 
 def design(
-    p: Any, bench: bench_design.DesignOptions, tuning: DOBTuning, base: SM.StandardMapParams | None = None
+    p: Any,
+    bench: bench_design.DesignOptions,
+    tuning: DOBTuning,
+    base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """The disturbance observer (module docstring)."""
     prod = production.design(p, bench, None, base)
@@ -509,9 +514,10 @@ def design(
         "h": bench_design.gain(half_window(stage_pole(prm.q.f_Q, prm.q.order, 1.0 / mp.sample_rate),
                                            prm.q.order, 1.0 / mp.sample_rate), "s",
                                "the reversal window's half width: the Q filter's delay and two spreads"),
-        "omega_g": bench_design.gain(prm.separation.omega_g, "rad/s",
-                                     f"{tuning.noise_factor:g} sigma of w_Q's noise, at least one motor-angle count"),
-        "kappa": bench_design.gain(prm.separation.kappa, "1", bench_design.kappa_source(tuning.kappa, kappa_tried)),
+        "omega_g": bench_design.gain(prm.separation.omega_g, "rad/s", f"{tuning.noise_factor:g} sigma of "
+                                     "w_Q's noise, at least one motor-angle count"),
+        "kappa": bench_design.gain(prm.separation.kappa, "1",
+                                   bench_design.kappa_source(tuning.kappa, kappa_tried)),
         "nu_0": bench_design.gain(tw.nu_0, "N*m", f"{tuning.n_sigma:g} sigma of the twist check's noise, "
                                   f"at least {tuning.nu_floor:g} N m"),
     }  # fmt: skip

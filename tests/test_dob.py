@@ -235,3 +235,30 @@ def test_the_monitor_trips_on_a_stuck_torque_sensor_within_the_rate_limit(design
     sel = t > 1.5
     di = np.abs(np.diff(i[sel])) / np.maximum(np.diff(t[sel]), TS)
     assert np.max(di) <= law.params.map.di_max * (1.0 + 1e-6)
+
+
+def test_the_compiled_law_equals_its_python_form_and_its_toml(designed, tmp_path) -> None:
+    """The sensor samples of a closed-loop run (through a reversal and the observer's windows)
+    replayed through the law's Python form (plain floats) give the compiled outputs to 1e-9
+    (relative above 1, in each output's SI unit); the law written as TOML and read back by
+    ``controllers.registry.load`` has the same parameter vector."""
+    from ceps_ctrl import params
+
+    p, des = designed
+    law = des["dob"].law
+    ts = simulate(
+        bench_plant(p, comparison.STUDY.scenario({"weave": "no"}).lissajous.load), law, 0.6,
+        lambda t: {"T_drv": 3.0 * np.sin(2 * math.pi * 2.0 * t), "F_ld": 0 * t, "v_veh": 0 * t},
+    )  # fmt: skip
+    m = law.model
+    xc = dict(zip(m.state_names, law.xc0(), strict=True))
+    worst = 0.0
+    for k in range(len(ts.t)):
+        xc, y = m.step(xc, {n: float(ts[n][k]) for n in m.input_names}, law.params)
+        for n in m.output_names:
+            c = float(ts[f"ctrl.{n}"][k])
+            worst = max(worst, abs(float(y[n]) - c) / max(1.0, abs(c)))
+    assert worst <= 1e-9
+    path = tmp_path / "dob.toml"
+    path.write_text(params.dump_toml(law.params, "test"))
+    assert np.array_equal(registry.load("dob", path).pc, law.pc)
