@@ -69,7 +69,10 @@ components (``k_tb``, ``c_tb``)::
 with ``nu_0`` the sensors' noise through it (``n_sigma`` standard deviations, at least
 ``nu_floor``, :func:`twist_noise`) and ``k_tol`` the tolerance of the stiffness and the sensor's
 gain. The fallback blends to the map (its boost and damping alone) once the low-passed statistic
-exceeds ``r_max``.
+exceeds ``r_max``. The command is held to the power stage's current-rate limit ``di_max``
+(:class:`controllers.standard_map.StandardMapParams`), ``|i_tgt[k] - i_tgt[k-1]| <= di_max T_s``,
+so that a reading that steps at a fault (a torque offset stepping the boost, a lost motor angle
+stepping the speed terms) does not step the current beyond what the power stage follows.
 
 **Design** (:func:`design`): the production compensators (:func:`controllers.production.design`);
 the nominal column and the lumped friction from the design model; the Q filter's order from the
@@ -307,6 +310,7 @@ def states(order: int) -> tuple[Signal, ...]:
         Signal("d_start", "N*m", "disturbance estimate when the window opened"),
         Signal("G_start", "N*m", "the friction model's magnitude when the window opened"),
         Signal("sign_start", "1", "direction of the column speed when the window opened"),
+        Signal("i_prev", "A", "current target of the last sample"),
     )
     return production.STATES + own + degrade.STATES
 
@@ -389,12 +393,14 @@ def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
     r = (nu / (tw.nu_0 + tw.k_tol * ops.fabs(m.T_tb_s))) ** 2
     i_law = standard_map.command(t.T_column + T_fc, mp)["i_tgt"]
     i_map = standard_map.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
-    fb_next, fb_out, i_tgt = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
+    fb_next, fb_out, i_blend = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
+    # no step beyond the power stage's current-rate limit, whatever a faulty reading asks
+    i_tgt = xc.i_prev + ops.fmin(ops.fmax(i_blend - xc.i_prev, -mp.di_max * Ts), mp.di_max * Ts)
     nxt.update(t.nxt)
     nxt.update({
         "theta_sw_prev": m.theta_sw_s, "rho": rho, "G_prev": G, "t_on": ops.fmin(xc.t_on + Ts, T_arm),
         "t_rev": t_rev, "in_window": window, "d_start": d_start, "G_start": G_start, "sign_start": sign_start,
-        **fb_next,
+        "i_prev": i_tgt, **fb_next,
     })  # fmt: skip
     out = {
         "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, **production.term_outputs(t), "T_fc": T_fc,

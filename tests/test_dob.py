@@ -213,13 +213,15 @@ def test_the_dob_removes_60_percent_on_a_reduced_grid_without_limit_cycle(design
     assert ho.counters["degraded"] == 0 and rh.counters["degraded"] == 0
 
 
-def test_the_monitor_trips_on_a_stuck_torque_sensor_within_the_rate_limit(designed, scenario) -> None:
-    """The torque sensor freezes at 1.5 s of a 3 N m, 1 Hz sine: no trip before, a trip within
-    0.5 s after (the driver goes on twisting the torsion bar the sensor no longer reads), and no
-    current step of the law beyond ``di_max T_s``."""
+@pytest.mark.parametrize("fault", ["stuck", "offset"])
+def test_the_monitor_trips_on_a_torque_sensor_fault_within_the_rate_limit(designed, scenario, fault) -> None:
+    """The torque sensor freezes (or its reading steps by 1 N m) at 1.5 s of a 3 N m, 1 Hz sine: no
+    trip before, a trip within 0.5 s after (the torsion bar's twist no longer matches the reading),
+    and no step of the current target beyond ``di_max T_s`` (the offset steps the boost at once)."""
     p, des = designed
     law = des["dob"].law
-    stuck = dataclasses.replace(ecu_effects.NO_ERROR, fault_time=1.5, stuck=1.0)
+    error = {"stuck": {"stuck": 1.0}, "offset": {"fault_offset": 1.0}}[fault]
+    stuck = dataclasses.replace(ecu_effects.NO_ERROR, fault_time=1.5, **error)
     faulty = ecu_effects.on_ecu(law, ecu_effects.errors(T_tb_s=stuck))
     L = scenario.lissajous
     w = 2.0 * math.pi
