@@ -110,11 +110,17 @@ def _verified(folder: Path, stem: str) -> Path | None:
 
     A file that fails the check is reported on stderr and removed (removing a file
     another process has loaded is safe: its mapping stays valid).
+
+    Raises:
+        CepsError: a folder stands where a cached library belongs (the build could not
+            replace it); it is named, for the user to remove.
     """
     for cand in sorted(folder.glob(f"{stem}.*.so")):
         digest = cand.name[len(stem) + 1 : -len(".so")]
         if not _DIGEST.fullmatch(digest):
             continue
+        if cand.is_dir():
+            raise CepsError(f"compiled-library cache: {cand} is a folder where a library belongs; remove it")
         try:
             ok = sha256_of(cand) == digest
         except OSError:

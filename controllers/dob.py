@@ -31,9 +31,9 @@ friction jumps from one sign to the other. A window opens while ``|w_Q| < w_g`` 
 or within ``h`` (:func:`half_window`) of a sign change of ``w_Q``, coming (predicted from its
 slope) or past; at its opening ``d_start = d_hat`` and ``G_start = G`` are kept, with the friction
 model's magnitude at the filtered speed (:func:`plant.lumped_column.steady_torque`: the Stribeck
-curve, the load-dependent part at the map's boost ``T_a`` and the viscous part)::
+curve, the worm's lossy-gear part ``L`` carrying the map's boost ``T_boost`` and the viscous part)::
 
-    G = g(|w_Q|) + L(T_a) + b |w_Q|                                                      [N m]
+    G = g(|w_Q|) + L(T_boost, w_Q, sign w_Q) + b |w_Q|                                   [N m]
 
 When the window closes on a reversal, the jump ``|d_hat - d_start| = rho (G + G_start)`` gives the
 plant's friction as a multiple ``rho`` of the model's, averaged over reversals and bounded::
@@ -43,9 +43,13 @@ plant's friction as a multiple ``rho`` of the model's, averaged over reversals a
 and the law compensates the model's static curve at that size, from the map's filtered column
 speed ``w = omega_m / n_w`` (not delayed by Q), the sign smoothed::
 
-    T_f  = rho (tanh(w / w_0) (g(w) + L(T_a)) + b w)                                      [N m]
+    s    = tanh(w / w_0)
+    T_f  = rho (s (g(w) + L(T_a, w, s)) + b w)                                            [N m]
     T_fc = kappa T_f,    added to the production compensators' column command
                          (:func:`controllers.production.production_terms`)
+
+with ``T_a`` the torque the worm transmits, the compensation's own share included
+(:func:`plant.lumped_column.transmitted_torque`, limited to the map's ``T_max``).
 
 So a plant whose friction differs from the design model's is compensated at its own friction;
 only the shape comes from the model. ``w_g`` is the smallest speed that a motor-angle count or the
@@ -55,9 +59,9 @@ sensor noise does not reach through ``Q`` (:func:`speed_resolution`). In the fir
 **Limits.** The load's change over the window (second order in the window's length at a reversal;
 at a large amplitude and a stiff rack it is still a share of the jump) is booked as friction, so
 the measured size is biased where the load is large against the friction. Friction whose shape
-differs from the model's (a power-flow-dependent loss) is compensated at the size of its jumps,
-not its own shape. A reversal quicker than the window is resolved only in part. A torque-sensor
-error is, for the observer, a disturbance like any other; it is caught by the monitor below.
+differs from the model's is compensated at the size of its jumps, not its own shape. A reversal
+quicker than the window is resolved only in part. A torque-sensor error is, for the observer, a
+disturbance like any other; it is caught by the monitor below.
 
 **Monitor and fallback** (:mod:`controllers.degrade`). The statistic is the twist check of the
 torque sensor against the motor angle and the steering-angle sensor across the torsion bar of the
@@ -70,9 +74,9 @@ with ``nu_0`` the sensors' noise through it (``n_sigma`` standard deviations, at
 ``nu_floor``, :func:`twist_noise`) and ``k_tol`` the tolerance of the stiffness and the sensor's
 gain. The fallback blends to the map (its boost and damping alone) once the low-passed statistic
 exceeds ``r_max``. The command is held to the power stage's current-rate limit ``di_max``
-(:class:`controllers.standard_map.StandardMapParams`), ``|i_tgt[k] - i_tgt[k-1]| <= di_max T_s``,
-so that a reading that steps at a fault (a torque offset stepping the boost, a lost motor angle
-stepping the speed terms) does not step the current beyond what the power stage follows.
+(:func:`controllers.standard_map.slewed`), ``|i_tgt[k] - i_tgt[k-1]| <= di_max T_s``, so that a
+reading that steps at a fault (a torque offset stepping the boost, a lost motor angle stepping the
+speed terms) does not step the current beyond what the power stage follows.
 
 **Design** (:func:`design`): the production compensators (:func:`controllers.production.design`);
 the nominal column and the lumped friction from the design model; the Q filter's order from the
@@ -105,6 +109,7 @@ import numpy as np
 from ceps_ctrl import ops
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, array_shape, int_param, param
+from ceps_ctrl.smooth import sat
 from controllers import degrade, friction_ff, production, standard_map
 from controllers import design as bench_design
 from controllers.base import SENSOR_CHANNELS, AssistLaw, LawSpec, Tuning
@@ -310,9 +315,8 @@ def states(order: int) -> tuple[Signal, ...]:
         Signal("d_start", "N*m", "disturbance estimate when the window opened"),
         Signal("G_start", "N*m", "the friction model's magnitude when the window opened"),
         Signal("sign_start", "1", "direction of the column speed when the window opened"),
-        Signal("i_prev", "A", "current target of the last sample"),
     )
-    return production.STATES + own + degrade.STATES
+    return production.STATES + own + degrade.STATES + standard_map.SLEW
 
 
 OUTPUTS = (
@@ -376,15 +380,23 @@ def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
     d_start = ops.if_else(opening, d_prev, xc.d_start)
     G_start = ops.if_else(opening, xc.G_prev, xc.G_start)
     sign_start = ops.if_else(opening, ops.sign(w_Q_prev), xc.sign_start)
-    # the model's friction magnitude at the filtered speed and the assist the map commands
-    G = lumped_column.steady_torque(ops.fabs(w_Q), t.map.T_boost, f, s.load_eps, 1.0)
+    # the model's friction magnitude at the filtered speed, the worm carrying the map's boost
+    dir_Q = ops.if_else(w_Q >= 0, 1.0, -1.0)
+    G = ops.fabs(lumped_column.steady_torque(w_Q, t.map.T_boost, f, s.load_eps, dir_Q))
     closing = (1.0 - window) * xc.in_window > 0.5
     reversed_ = ops.sign(w_Q) * sign_start < 0
     rho_meas = ops.fmin(ops.fabs(d_hat - d_start) / (G + G_start), s.rho_max)
     rho = ops.if_else(closing * reversed_ > 0.5, (1.0 - s.gamma) * xc.rho + s.gamma * rho_meas, xc.rho)
-    # the friction at the map's column speed (not delayed by Q), at the measured size
+    # the friction at the map's column speed (not delayed by Q), at the measured size; the worm
+    # transmits the compensation's own torque too (plant.lumped_column.transmitted_torque)
     w_f = t.map.omega_m / mp.n_w
-    T_f = rho * lumped_column.steady_torque(w_f, t.map.T_boost, f, s.load_eps, ops.tanh(w_f / s.omega_0))
+    sgn = ops.tanh(w_f / s.omega_0)
+    share = s.kappa * rho
+    T_rest = t.T_column + share * (sgn * lumped_column.stribeck(w_f, f) + f.b * w_f)
+    T_a = sat(
+        lumped_column.transmitted_torque(T_rest, sgn, w_f, share, f.gear, s.load_eps), -mp.T_max, mp.T_max
+    )
+    T_f = rho * lumped_column.steady_torque(w_f, T_a, f, s.load_eps, sgn)
     T_fc = s.kappa * T_f
     # the twist check of the torque sensor
     theta_c = m.theta_m_s / mp.n_w
@@ -393,20 +405,20 @@ def update(xc: Vars, m: Vars, p: DOBParams, order: int) -> tuple[dict, dict]:
     r = (nu / (tw.nu_0 + tw.k_tol * ops.fabs(m.T_tb_s))) ** 2
     i_law = standard_map.command(t.T_column + T_fc, mp)["i_tgt"]
     i_map = standard_map.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
-    fb_next, fb_out, i_blend = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
-    # no step beyond the power stage's current-rate limit, whatever a faulty reading asks
-    i_tgt = xc.i_prev + ops.fmin(ops.fmax(i_blend - xc.i_prev, -mp.di_max * Ts), mp.di_max * Ts)
+    fb_next, fb_out, i_tgt = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
     nxt.update(t.nxt)
     nxt.update({
         "theta_sw_prev": m.theta_sw_s, "rho": rho, "G_prev": G, "t_on": ops.fmin(xc.t_on + Ts, T_arm),
         "t_rev": t_rev, "in_window": window, "d_start": d_start, "G_start": G_start, "sign_start": sign_start,
-        "i_prev": i_tgt, **fb_next,
+        **fb_next,
     })  # fmt: skip
     out = {
         "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, **production.term_outputs(t), "T_fc": T_fc,
         "d_hat": d_hat, "T_f_hat": T_f, "T_load_hat": d_hat - T_f, "omega_c_hat": w_Q, "rho_hat": rho,
         **fb_out,
     }  # fmt: skip
+    out, sent = standard_map.slewed(out, xc, mp)
+    nxt.update(sent)
     return nxt, out
 
 

@@ -23,12 +23,13 @@ from typing import Any
 from ceps_ctrl import params as P
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import param
+from controllers import active_damping, estimator, friction_ff, production
 from controllers import design as bench_design
-from controllers import estimator, friction_ff, production
 from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, Estimate, LawSpec, Tuning
 from controllers.estimator import EKFNoise, EstimatorDesign
 from controllers.production import Compensators, production_terms
+from plant import lumped_column
 from plant.parameters import CepsParams
 
 
@@ -72,8 +73,8 @@ def update(xc: Vars, m: Vars, p: EKFParams, Ts: float) -> tuple[dict, dict]:
     t = production_terms(xc, m, p.map, p.compensators)
     est = estimator.correct(xc, m, p.model, p.noise, Ts)
     T_fc = p.compensation.kappa * est.T_f
-    cmd = SM.command(t.T_column + T_fc, p.map)
-    nxt = {**t.nxt, **estimator.predict(est, m, cmd["i_tgt"], p.noise)}
+    cmd, sent = SM.slewed(SM.command(t.T_column + T_fc, p.map), xc, p.map)
+    nxt = {**t.nxt, **sent, **estimator.predict(est, m, cmd["i_tgt"], p.noise)}
     out = {
         **cmd, **production.term_outputs(t), "T_fc": T_fc, "T_f_hat": est.T_f, "F_r_hat": est.F_r,
         "omega_c_hat": est.omega_c, "theta_c_hat": est.theta_c,
@@ -86,7 +87,7 @@ def ekf_law(params: EKFParams) -> DiscreteModel:
     Ts = 1.0 / params.map.sample_rate
     return DiscreteModel(
         name="ekf_law",
-        states=production.STATES + estimator.states(Ts),
+        states=production.STATES + SM.SLEW + estimator.states(Ts),
         inputs=INPUTS,
         outputs=OUTPUTS,
         param_cls=EKFParams,
@@ -124,9 +125,13 @@ def design(
         ),
     }
     own = "controllers/params/ekf.toml (kappa; the estimator's noise from the sensors and model errors)"
-    return bench_design.Design(the_law, the_law.params, {"law": "ekf", "gains": gains, "tunings_tried": tried,
-                                                          "tuned_on": bench_design.tuned_on(own),
-                                                          "margins": s})  # fmt: skip
+    d = bench_design.Design(the_law, the_law.params, {"law": "ekf", "gains": gains, "tunings_tried": tried,
+                                                       "tuned_on": bench_design.tuned_on(own),
+                                                       "margins": s})  # fmt: skip
+    # the column's Coulomb friction the estimate compensates, as the lumped element's fit books it
+    ff = bench.friction_fit
+    friction, _ = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
+    return active_damping.damped(p, bench, d, the_law.params.compensation.kappa * friction.T_c)
 
 
 SPEC = LawSpec(
