@@ -80,11 +80,13 @@ class ActiveDamping:
         return out
 
 
-def off() -> ActiveDamping:
-    """The block switched off (zero gains)."""
+def off(p: Any) -> ActiveDamping:
+    """The block switched off (zero gains), its estimate of the plant set ``p``'s wheel and torsion
+    bar (unused while the gains are zero, but a file that holds it reads as that plant's)."""
     return ActiveDamping(
-        v_veh=(0.0,), K_ad=(0.0,), K_ret=(0.0,), J_sw=0.0, k_tb=1.0, T_window=1.0, f_hands_off=1.0, f_drv=1.0
-    )
+        v_veh=(0.0,), K_ad=(0.0,), K_ret=(0.0,), J_sw=p.steering_wheel.J_sw, k_tb=p.torsion_bar.k_tb,
+        T_window=1.0, f_hands_off=1.0, f_drv=1.0,
+    )  # fmt: skip
 
 
 def gains(v: Any, ad: ActiveDamping) -> tuple[Any, Any]:

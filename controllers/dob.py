@@ -110,7 +110,7 @@ from ceps_ctrl import ops
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, array_shape, int_param, param
 from ceps_ctrl.smooth import sat
-from controllers import degrade, friction_ff, production, standard_map
+from controllers import active_damping, degrade, friction_ff, production, standard_map
 from controllers import design as bench_design
 from controllers.base import SENSOR_CHANNELS, AssistLaw, LawSpec, Tuning
 from controllers.production import Compensators, production_terms
@@ -546,7 +546,9 @@ def design(
         ),
         "q_filter_tried": tried, "tunings_tried": kappa_tried, "margins": s,
     }  # fmt: skip
-    return bench_design.Design(the_law, prm, report)
+    # the friction it removes at the model's size (rho = 1), as the other laws size the damping
+    undamped = bench_design.Design(the_law, prm, report)
+    return active_damping.damped(p, bench, undamped, prm.separation.kappa * friction.T_c)
 
 
 SPEC = LawSpec(

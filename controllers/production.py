@@ -151,7 +151,7 @@ def compensators(p: Any, d: bench_design.ProductionDesign, fraction: float, K_td
     return Compensators(
         inertia=InertiaCompensation(J_ic=J_ic, f_acc=d.f_acc),
         derivative=TorqueDerivative(K_td=K_td, f_td=d.f_td),
-        damping=active_damping.off(),
+        damping=active_damping.off(p),
     )
 
 

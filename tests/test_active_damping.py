@@ -146,7 +146,7 @@ def static_pair():
     sc = comparison.STUDY.scenario({"weave": "no"})
     p = with_noise(load_params(), sc.sensors)
     damped = registry.design("static", p, bench_design.load_options())
-    plain = damped.law.spec.law(production.with_damping(damped.law.params, AD.off()), damped.law.name)
+    plain = damped.law.spec.law(production.with_damping(damped.law.params, AD.off(p)), damped.law.name)
     return p, sc, dataclasses.replace(damped, law=plain, params=plain.params), damped
 
 

@@ -198,9 +198,10 @@ def _removed(p, law, map_law, sc, A: float, f: float) -> float:
     return score.removed(H(p, law), H(p, map_law), H(frictionless(p, sc.frictionless_scale), map_law))
 
 
-def test_the_dob_removes_60_percent_on_a_reduced_grid_without_limit_cycle(designed, scenario) -> None:
-    """The median over 3 N m x 0.5, 1, 2 Hz of the share removed is at least 60 %; the hands-off
-    return and the hold through centre do not cycle and the monitor stays quiet."""
+def test_the_dob_removes_60_percent_at_3_n_m_without_limit_cycle(designed, scenario) -> None:
+    """The median over 3 N m x 0.5, 1, 2 Hz of the share removed is at least 60 % (the comparison's
+    whole grid gives less: at 1 N m the friction size is hardly measured); the hands-off return and
+    the hold through centre do not cycle and the monitor stays quiet."""
     p, des = designed
     sc = scenario
     law, map_law = des["dob"].law, des["map"].law
