@@ -31,6 +31,8 @@ extensions = [
     "plaintext_docstrings",
     "parameter_tables",
     "measure_tables",
+    "law_pages",
+    "summary_keys",
 ]
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
