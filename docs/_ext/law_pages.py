@@ -119,7 +119,7 @@ class LawSections(SphinxDirective):
             section = nodes.section(ids=[anchor], names=[anchor])
             title = nodes.title()
             title += nodes.literal(name, name)
-            title += nodes.Text(f": {registry.get(name).title}")
+            title += nodes.Text(f" \N{EM DASH} {registry.get(name).title}")
             section += title
             self.state.nested_parse(StringList(section_text(name), source=f"law-sections:{name}"),
                                     self.content_offset, section)
