@@ -133,20 +133,21 @@ def test_the_describing_damping_takes_the_coulomb_torques_energy_per_cycle() -> 
 
 @pytest.fixture(scope="module")
 def static_pair():
-    """The static law as designed without and with the block (the nominal sensors of compare)."""
+    """The static law as its design gives it (with the block) and the same law with the block
+    switched off (the nominal sensors of compare)."""
+    import dataclasses
+
     from controllers import design as bench_design
-    from controllers import registry
+    from controllers import production, registry
     from plant.ceps import load_params
     from studies.compare import compare as comparison
     from studies.compare.scenario import with_noise
 
     sc = comparison.STUDY.scenario({"weave": "no"})
     p = with_noise(load_params(), sc.sensors)
-    opts = bench_design.load_options()
-    d = registry.design("static", p, opts)
-    kappa = d.law.spec.kappa(d.law.params)
-    damped = AD.damped(p, opts, d, kappa * d.law.params.friction.T_c)
-    return p, sc, d, damped
+    damped = registry.design("static", p, bench_design.load_options())
+    plain = damped.law.spec.law(production.with_damping(damped.law.params, AD.off()), damped.law.name)
+    return p, sc, dataclasses.replace(damped, law=plain, params=plain.params), damped
 
 
 def test_the_damped_static_law_returns_hands_off_no_worse_than_the_map(static_pair) -> None:
