@@ -10,8 +10,9 @@ Per ECU sample (period ``T_s``), besides the map's lead, boost and motor-speed d
     dT_f      = dT_f + l_t (dT_raw - dT_f)                          low-pass at f_td
     T_td      = K_td dT_f                                           torque-derivative compensation [N m]
     T_ad      = -c_ho (K_ad(v) omega_m + K_ret(v) theta_m) / n_w       active damping and return [N m]
-                (c_ho: the hands-off confidence, :func:`controllers.active_damping.step`)
     T_column  = T_boost + T_damp + T_ic + T_td + T_ad (+ the friction term of a law built on this)
+
+``c_ho`` [1] is the hands-off confidence of :func:`controllers.active_damping.step`.
 
 ``J_ic`` [kg m^2] is the inertia compensated at the column (motor plus worm, reflected,
 ``(J_m + J_wg) n_w^2``, times a fraction), ``K_td`` [s] the torque-derivative gain. A gain of
