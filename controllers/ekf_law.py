@@ -6,12 +6,23 @@ corrected with the motor angle and current). Per ECU sample::
 
     est = correct(xc, sensors)                                 T_f, F_r at the corrected estimate
     T_column = T_boost + T_damp + T_ic + T_td + kappa T_f       (production compensators)
+    i_tgt = degrade(i(T_column), i_map, r(est))                 blend to the map on a trip
+    i_tgt = slewed(i_tgt)                                       the power stage's rate limit
     xc' = predict(est, i_tgt)
 
 The estimated rack force ``F_r`` [N] is an output (road feel, NMPC).
 
+**Safe degradation**: the estimator's innovation with the twist check
+(:func:`controllers.estimator.monitor_statistic`) is the statistic of the innovation monitor of
+:mod:`controllers.degrade`; once it has tripped the
+command blends from the law's to the standard map's (``T_boost + T_damp`` alone) over
+``T_blend``, and the command never changes faster than the map's ``di_max`` (the power stage's
+current-rate limit; :func:`controllers.standard_map.slewed`).
+
 **Design** (:func:`design`): the production compensators; the estimator's noise from the
-sensors (:func:`controllers.estimator.design_noise`); ``kappa`` lowered while the margins fail.
+sensors (:func:`controllers.estimator.design_noise`); ``kappa`` lowered while the margins fail;
+the monitor's bound the chi-square quantile of the tuning's ``monitor.quantile``
+(:func:`controllers.estimator.fallback`).
 """
 
 from __future__ import annotations
@@ -23,11 +34,11 @@ from typing import Any
 from ceps_ctrl import params as P
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import param
-from controllers import active_damping, estimator, friction_ff, production
+from controllers import active_damping, degrade, estimator, friction_ff, production
 from controllers import design as bench_design
 from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, Estimate, LawSpec, Tuning
-from controllers.estimator import EKFNoise, EstimatorDesign
+from controllers.estimator import EKFNoise, EstimatorDesign, MonitorDesign, MonitorModel
 from controllers.production import Compensators, production_terms
 from plant import lumped_column
 from plant.parameters import CepsParams
@@ -47,6 +58,8 @@ class EKFParams:
     model: CepsParams
     noise: EKFNoise
     compensation: EKFCompensation
+    fallback: degrade.Fallback
+    monitor: MonitorModel
 
 
 @dataclass(frozen=True)
@@ -57,15 +70,25 @@ class EKFTuning:
         "1", "fraction of the estimated friction compensated", ge=0, le=1.5, typical=(0.0, 1.0)
     )
     estimator: EstimatorDesign
+    monitor: MonitorDesign
 
 
+STATES = (
+    production.STATES
+    + degrade.STATES
+    + SM.SLEW
+)
 INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in estimator.SENSORS)
 OUTPUTS = friction_ff.OUTPUTS + (
     Signal("T_f_hat", "N*m", "estimated column friction"),
     Signal("F_r_hat", "N", "estimated rack force"),
     Signal("omega_c_hat", "rad/s", "estimated column speed"),
     Signal("theta_c_hat", "rad", "estimated column angle"),
-)
+    Signal("nis", "1", "normalised innovation squared of the estimator"),
+    Signal("r_sample", "1", "the monitor's statistic of this sample"),
+    Signal("i_law", "A", "the law's current before the blend to the map"),
+    Signal("i_map", "A", "the standard map's current"),
+) + degrade.OUTPUTS
 
 
 def update(xc: Vars, m: Vars, p: EKFParams, Ts: float) -> tuple[dict, dict]:
@@ -73,11 +96,17 @@ def update(xc: Vars, m: Vars, p: EKFParams, Ts: float) -> tuple[dict, dict]:
     t = production_terms(xc, m, p.map, p.compensators)
     est = estimator.correct(xc, m, p.model, p.noise, Ts)
     T_fc = p.compensation.kappa * est.T_f
-    cmd, sent = SM.slewed(SM.command(t.T_column + T_fc, p.map), xc, p.map)
-    nxt = {**t.nxt, **sent, **estimator.predict(est, m, cmd["i_tgt"], p.noise)}
+    i_law = SM.command(t.T_column + T_fc, p.map)["i_tgt"]
+    i_map = SM.command(t.map.T_boost + t.map.T_damp, p.map)["i_tgt"]
+    r = estimator.monitor_statistic(est, m, p.monitor, p.model.torsion_bar.k_tb)
+    deg, deg_out, i_blend = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, p.map.di_max, Ts)
+    cmd, sent = SM.slewed({"i_tgt": i_blend}, xc, p.map)
+    i_tgt = cmd["i_tgt"]
+    nxt = {**t.nxt, **deg, **sent, **estimator.predict(est, m, i_tgt, p.noise)}
     out = {
-        **cmd, **production.term_outputs(t), "T_fc": T_fc, "T_f_hat": est.T_f, "F_r_hat": est.F_r,
-        "omega_c_hat": est.omega_c, "theta_c_hat": est.theta_c,
+        "i_tgt": i_tgt, "T_assist": i_tgt * p.map.n_w * p.map.k_t, **production.term_outputs(t),
+        "T_fc": T_fc, "T_f_hat": est.T_f, "F_r_hat": est.F_r, "omega_c_hat": est.omega_c,
+        "theta_c_hat": est.theta_c, "nis": est.nis, "r_sample": r, "i_law": i_law, "i_map": i_map, **deg_out,
     }  # fmt: skip
     return nxt, out
 
@@ -87,7 +116,7 @@ def ekf_law(params: EKFParams) -> DiscreteModel:
     Ts = 1.0 / params.map.sample_rate
     return DiscreteModel(
         name="ekf_law",
-        states=production.STATES + SM.SLEW + estimator.states(Ts),
+        states=STATES + estimator.states(Ts),
         inputs=INPUTS,
         outputs=OUTPUTS,
         param_cls=EKFParams,
@@ -100,8 +129,8 @@ def ekf_law(params: EKFParams) -> DiscreteModel:
 
 
 def initial_state(params: EKFParams) -> dict[str, float]:
-    """The estimator's initial state (:func:`controllers.estimator.initial`)."""
-    return estimator.initial(1.0 / params.map.sample_rate, params.noise)
+    """The estimator's initial state (:func:`controllers.estimator.initial`), the law in command."""
+    return {**estimator.initial(1.0 / params.map.sample_rate, params.noise), **degrade.initial()}
 
 
 def design(
@@ -112,22 +141,25 @@ def design(
     mp, comp = prod.params.map, prod.params.compensators
     model = estimator.model_params(p)
     nz = estimator.design_noise(p, mp, tuning.estimator)
+    fb, mon = estimator.fallback(tuning.monitor), estimator.monitor_model(p, tuning.monitor)
 
     def make(kappa: float) -> AssistLaw:
-        return SPEC.law(EKFParams(mp, comp, model, nz, EKFCompensation(kappa=kappa)))
+        return SPEC.law(EKFParams(mp, comp, model, nz, EKFCompensation(kappa=kappa), fb, mon))
 
     the_law, s, tried = bench_design.lower_until_safe(p, bench, make, tuning.kappa)
     gains = {
         **prod.report["gains"],
         **estimator.noise_gains(nz),
+        **estimator.monitor_gains(fb, mon, tuning.monitor),
         "kappa": bench_design.gain(
             the_law.params.compensation.kappa, "1", bench_design.kappa_source(tuning.kappa, tried)
         ),
     }
-    own = "controllers/params/ekf.toml (kappa; the estimator's noise from the sensors and model errors)"
+    own = ("controllers/params/ekf.toml (kappa; the estimator's noise from the sensors and model errors; "
+           "the monitor's quantile and blend time)")
     d = bench_design.Design(the_law, the_law.params, {"law": "ekf", "gains": gains, "tunings_tried": tried,
-                                                       "tuned_on": bench_design.tuned_on(own),
-                                                       "margins": s})  # fmt: skip
+                                                          "tuned_on": bench_design.tuned_on(own),
+                                                          "margins": s})  # fmt: skip
     # the column's Coulomb friction the estimate compensates, as the lumped element's fit books it
     ff = bench.friction_fit
     friction, _ = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
@@ -143,6 +175,7 @@ SPEC = LawSpec(
     sensors=estimator.SENSORS,
     tuning=Tuning(EKFTuning, bench_design.tuning_path("ekf")),
     initial=initial_state,
+    counters=(degrade.COUNTER,),
     estimates=(Estimate("F_r_hat", "F_load", "N", "rack force"),),
     compensation="compensation.kappa",
 )

@@ -9,6 +9,7 @@ angle and the motor current. A law's ECU step uses it in two halves::
 
     est = correct(xc, m, model, noise)          xa, P corrected with y = [theta_m_s, i_m_s]
           est.T_f = T_tb + r_m k_t i_m - r_r F_r - J_c omega_ww'(xa)    friction at the column [N m]
+          est.nis = nu' S^-1 nu                 the normalised innovation squared [1]
     ... the law decides its current i_tgt from est ...
     nxt = predict(est, m, i_tgt, model, noise)  xa, P predicted over T_s with i_tgt applied
 
@@ -18,11 +19,18 @@ model's friction forces on the column (its own torque balance). The estimator's 
 parameters are the design set with the rack port's spring and damper removed
 (:func:`model_params`): the rack force is what it estimates.
 
+The **innovation** of the correction (:func:`innovation`) is what the measurement says the
+prediction missed: ``nu = y - h_y(xa, u)`` with the predicted estimate, its covariance ``S = H P H'
++ diag(r)`` (``H = dh_y/dxa``) and the normalised innovation squared ``nis = nu' S^-1 nu``, which
+is chi-square distributed with ``len(MEASURED)`` degrees of freedom while the filter is consistent
+with the plant; a law's monitor (:mod:`controllers.degrade`) watches it.
+
 The noise is designed from the sensors (:func:`design_noise`, :class:`EstimatorDesign`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
@@ -30,9 +38,11 @@ from typing import Any
 import casadi as ca
 
 from ceps_ctrl import params as P
-from ceps_ctrl.ekf import ExtendedKalman
+from ceps_ctrl.ekf import ExtendedKalman, full
 from ceps_ctrl.model import Signal, Vars
 from ceps_ctrl.params import param
+from ceps_ctrl.sparse_lu import factor
+from controllers import degrade
 from controllers.standard_map import StandardMapParams
 from plant.ceps import estimation_model
 from plant.lumped_column import column_inertia
@@ -40,7 +50,7 @@ from plant.parameters import CepsParams
 
 MEASURED = ("theta_m", "i_m")
 AUGMENTED = ("F_ld",)
-SENSORS = ("T_tb_s", "i_m_s", "theta_m_s", "v_veh_s")
+SENSORS = ("T_tb_s", "i_m_s", "theta_m_s", "theta_sw_s", "v_veh_s")
 
 
 @dataclass(frozen=True)
@@ -176,6 +186,103 @@ def noise_gains(nz: EKFNoise) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
+class MonitorModel:
+    """What the innovation monitor allows the estimate besides its own covariance (module docstring
+    of :func:`monitor_statistic`)."""
+
+    theta_m_error: float = param("rad", "motor-angle prediction error the model may make (1 sigma)", gt=0)
+    i_m_error: float = param("A", "current prediction error the model may make (1 sigma)", gt=0)
+    twist_floor: float = param("rad", "the twist check's noise (1 sigma): steering-angle sensor", gt=0)
+    twist_error: float = param("rad", "the twist check's model error (1 sigma): column compliance", gt=0)
+    twist_gain_error: float = param(
+        "1", "the twist check's relative error: torsion-bar stiffness and torque-sensor gain", ge=0, lt=1
+    )
+
+
+MONITORED = MEASURED + ("twist",)  # the monitor's statistic: the estimator's measurements and the twist check
+
+
+@dataclass(frozen=True)
+class MonitorDesign:
+    """What a law's innovation monitor and fallback are designed from (:func:`fallback`,
+    :func:`monitor_model`)."""
+
+    quantile: float = param(
+        "1", "probability of the chi-square quantile the low-passed statistic trips at", gt=0.5, lt=1,
+    )
+    f_monitor: float = param("Hz", "cut-off of the monitor's low-pass", gt=0, typical=(0.1, 100.0))
+    T_blend: float = param("s", "time of a full blend from the law to the map", gt=0, typical=(1e-3, 2.0))
+    i_eps: float = param(
+        "A", "current difference below which the blend runs at its declared time", gt=0, typical=(1e-3, 1.0)
+    )
+    theta_m_error: float = param("rad", "motor-angle prediction error the model may make (1 sigma)", gt=0)
+    i_m_error: float = param("A", "current prediction error the model may make (1 sigma)", gt=0)
+    twist_error: float = param("rad", "the twist check's model error (1 sigma)", gt=0)
+    twist_gain_error: float = param("1", "the twist check's relative error", ge=0, lt=1)
+
+
+def fallback(d: MonitorDesign) -> degrade.Fallback:
+    """The monitor's bound and the blend (:class:`controllers.degrade.Fallback`): ``r_max`` the
+    ``quantile`` of the chi-square distribution with ``len(MONITORED)`` degrees of freedom, the
+    distribution of one sample's statistic while the estimate is consistent with the plant. The
+    low-passed statistic of a consistent estimate has the same mean and a smaller spread, so it
+    crosses that quantile less often than one sample does."""
+    from scipy.stats import chi2
+
+    r_max = float(chi2.ppf(d.quantile, len(MONITORED)))
+    return degrade.Fallback(r_max=r_max, f_monitor=d.f_monitor, T_blend=d.T_blend, i_eps=d.i_eps)
+
+
+def monitor_model(p: CepsParams, d: MonitorDesign) -> MonitorModel:
+    """The monitor's allowances: the design's model errors, the twist check's noise the steering-angle
+    sensor's (its noise and quantisation ``q^2 / 12``, at least a tenth of the allowed model error)."""
+    s = p.sensors.theta_sw
+    floor = max(math.sqrt(s.noise_std**2 + s.quant**2 / 12.0), 0.1 * d.twist_error)
+    return MonitorModel(theta_m_error=d.theta_m_error, i_m_error=d.i_m_error, twist_floor=floor,
+                        twist_error=d.twist_error, twist_gain_error=d.twist_gain_error)  # fmt: skip
+
+
+def monitor_statistic(est: Estimate, m: Vars, mon: MonitorModel, k_tb: Any) -> Any:
+    """The monitor's statistic [1] (chi-square with ``len(MONITORED)`` degrees of freedom while the
+    estimate and the sensors agree with the plant)::
+
+        r = nu' (S + diag(theta_m_error^2, i_m_error^2))^-1 nu + e^2 / s^2
+        e = theta_sw_s - theta_ww - T_tb_s / k_tb                     twist check [rad]
+        s^2 = twist_floor^2 + twist_error^2 + (twist_gain_error T_tb_s / k_tb)^2
+
+    The first term is the estimator's normalised innovation squared with the model's own prediction
+    error allowed beside its covariance (a friction model misses a breakaway by more than its
+    covariance says); the second checks the torque sensor against the steering-angle sensor and the
+    column estimate through the torsion bar (the estimator takes the torque as known, so its
+    innovation does not see a stuck or offset torque sensor)."""
+    a = est.S_u[0] + mon.theta_m_error**2
+    b = est.S_u[1]
+    c = est.S_u[2] + mon.i_m_error**2
+    n0, n1 = est.nu[0], est.nu[1]
+    nis = (c * n0 * n0 - 2.0 * b * n0 * n1 + a * n1 * n1) / (a * c - b * b)
+    e = m.theta_sw_s - est.theta_c - m.T_tb_s / k_tb
+    s2 = mon.twist_floor**2 + mon.twist_error**2 + (mon.twist_gain_error * m.T_tb_s / k_tb) ** 2
+    return nis + e * e / s2
+
+
+def monitor_gains(fb: degrade.Fallback, mon: MonitorModel, d: MonitorDesign) -> dict[str, Any]:
+    """Report entries of the monitor's bound, its allowances and the blend."""
+    from controllers.design import gain
+
+    src = "tuning monitor."
+    return {
+        "r_max": gain(fb.r_max, "1", f"chi-square quantile {d.quantile:g} of {len(MONITORED)} degrees of "
+                                      "freedom (motor angle, current, twist check)"),
+        "f_monitor": gain(fb.f_monitor, "Hz", src + "f_monitor"),
+        "T_blend": gain(fb.T_blend, "s", src + "T_blend"),
+        "theta_m_error": gain(mon.theta_m_error, "rad", src + "theta_m_error"),
+        "i_m_error": gain(mon.i_m_error, "A", src + "i_m_error"),
+        "twist_floor": gain(mon.twist_floor, "rad", "steering-angle sensor noise + quantisation"),
+        "twist_error": gain(mon.twist_error, "rad", src + "twist_error"),
+    }  # fmt: skip
+
+
+@dataclass(frozen=True)
 class Estimate:
     """The corrected estimate of one ECU sample (SI units of the states; see the module docstring)."""
 
@@ -188,6 +295,9 @@ class Estimate:
     i_m: Any  # motor current [A]
     model_vector: Any  # the estimator's plant parameter vector
     Ts: float
+    nu: Any = None  # innovation, measurement order [rad, A]
+    S_u: Any = None  # its covariance's upper triangle [rad^2, rad A, A^2]
+    nis: Any = None  # normalised innovation squared [1]
 
 
 def _known(ek: ExtendedKalman, m: Vars, i_tgt: Any) -> Any:
@@ -204,10 +314,33 @@ def correct(xc: Vars, m: Vars, model: CepsParams, nz: EKFNoise, Ts: float) -> Es
     pv = ca.vertcat(*P.flatten(model))
     r, _ = noise_vectors(ek, nz)
     u = _known(ek, m, 0.0)  # the measured outputs do not depend on the current target
-    xa_c, Pu_c = ek.correct(xa, Pu, u, ca.vertcat(m.theta_m_s, m.i_m_s), pv, ca.vertcat(*r))
+    y = ca.vertcat(m.theta_m_s, m.i_m_s)
+    xa_c, Pu_c = ek.correct(xa, Pu, u, y, pv, ca.vertcat(*r))
+    nu, S_u, nis = innovation_fn(Ts)(xa, Pu, u, y, pv, ca.vertcat(*r))
     T_f, F_r = column_friction(ek, xa_c, u, model, pv)
     th, om, i = (xa_c[ek.index(n)] for n in ("theta_ww", "omega_ww", "i_m"))
-    return Estimate(xa_c, Pu_c, T_f, F_r, th, om, i, pv, Ts)
+    return Estimate(xa_c, Pu_c, T_f, F_r, th, om, i, pv, Ts, nu, S_u, nis)
+
+
+@cache
+def innovation_fn(Ts: float) -> ca.Function:
+    """``(xa, Pu, u, y, p, r) -> (nu, S_u, nis)``: the innovation of the correction at the predicted
+    estimate ``xa``, ``Pu`` (module docstring): ``nu = y - h_y(xa, u)`` [rad, A], the upper triangle
+    of ``S = H P H' + diag(r)`` and ``nis = nu' S^-1 nu`` [1]."""
+    ek = ekf(Ts)
+    m, nx = ek.model, ek.model.nx
+    xa, Pu = ca.SX.sym("xa", ek.n), ca.SX.sym("Pu", ek.n * (ek.n + 1) // 2)
+    u, y = ca.SX.sym("u", len(ek.known)), ca.SX.sym("y", len(ek.measured))
+    p, r = ca.SX.sym("p", len(m.param_names)), ca.SX.sym("r", len(ek.measured))
+    yy = m.h(xa[:nx], ek.u_full(xa, u), p)
+    hy = ca.vertcat(*[yy[m.index("output", k)] for k in ek.measured])
+    H = ca.jacobian(hy, xa)
+    S = ca.mtimes([H, full(Pu, ek.n), H.T]) + ca.diag(r)
+    nu = y - hy
+    nis = ca.dot(nu, factor(S).solve(nu))  # S is positive definite: LU without pivoting holds
+    S_u = ca.vertcat(*[S[i, j] for i in range(S.size1()) for j in range(i, S.size1())])
+    return ca.Function("estimator_innovation", [xa, Pu, u, y, p, r], [nu, S_u, nis],
+                       ["xa", "Pu", "u", "y", "p", "r"], ["nu", "S_u", "nis"])  # fmt: skip
 
 
 def predict(est: Estimate, m: Vars, i_tgt: Any, nz: EKFNoise) -> dict[str, Any]:

@@ -56,7 +56,12 @@ back-EMF; ``V_max`` of the design model at the estimated current).
 guess the shifted last solution). **Safety**: if the QP check fails (solver failure,
 non-finite values, iteration budget) the sample's current is the standard map's
 (:func:`controllers.standard_map.update`, whose states run every sample), the guess restarts
-from it and the fallback counter ``n_fallback`` counts up.
+from it and the fallback counter ``n_fallback`` counts up. The estimator's innovation monitor
+(:func:`controllers.estimator.monitor_statistic`, as the EKF law's) trips a blend to the map
+over ``monitor.T_blend`` when the estimate diverges from the sensors (:mod:`controllers.degrade`),
+and the command is slewed within the map's ``di_max`` from the current applied last sample
+(:func:`controllers.standard_map.slewed`), so a fallback never steps the current faster than the
+power stage follows.
 """
 
 from __future__ import annotations
@@ -76,11 +81,11 @@ from ceps_ctrl.errors import CepsError
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import choice, int_param, param
 from ceps_ctrl.rti import RTI, SOLVERS, QPSettings, split_step
+from controllers import degrade, estimator
 from controllers import design as bench_design
-from controllers import estimator
 from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, Counter, Estimate, LawSpec, Tuning
-from controllers.estimator import EKFNoise, EstimatorDesign
+from controllers.estimator import EKFNoise, EstimatorDesign, MonitorDesign, MonitorModel
 from plant import lumped_column
 from plant.ceps import design_model
 from plant.components.vehicle import rack_stiffness
@@ -148,6 +153,7 @@ class NMPCTuning:
     qp: QP
     estimation: Estimation
     estimator: EstimatorDesign
+    monitor: MonitorDesign
 
     def validate(self) -> list[str]:
         w = self.weights
@@ -164,6 +170,8 @@ class NMPCParams:
     friction: ColumnFriction
     presliding: Presliding
     tuning: NMPCTuning
+    fallback: degrade.Fallback
+    monitor: MonitorModel
 
 
 def default_tuning_path() -> Path:
@@ -434,7 +442,7 @@ NMPC_STATES = (
     Signal("i_prev", "A", "current target applied last sample"),
     Signal("n_fallback", "1", "samples that fell back to the standard map"),
 )
-OUTPUTS = SM.OUTPUTS + (
+OUTPUTS = SM.OUTPUTS + degrade.OUTPUTS + (
     Signal("T_ref", "N*m", "reference torsion-bar torque at the next sample (frictionless steering feel)"),
     Signal("i_ref", "A", "the current the penalty centres on at this sample"),
     Signal("T_f_hat", "N*m", "EKF column friction"),
@@ -455,7 +463,7 @@ def _u_names(N: int) -> list[str]:
 
 
 def state_signals(params: NMPCParams) -> tuple[Signal, ...]:
-    out = SM.STATES + estimator.states(1.0 / params.map.sample_rate) + NMPC_STATES
+    out = SM.STATES + estimator.states(1.0 / params.map.sample_rate) + NMPC_STATES + degrade.STATES
     out += tuple(Signal(n, "A", "current guess of the horizon (shifted last solution)") for n in _u_names(
         params.tuning.horizon.N))
     return out
@@ -543,16 +551,21 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     u0, U_next, ok, _, kkt = R.step(x0, U, xc.i_prev, q)
     i_map = cmd_map["i_tgt"]
     fb = 1.0 - ok
-    i_tgt = ca.if_else(ok > 0.5, u0, i_map)
+    i_law = ca.if_else(ok > 0.5, u0, i_map)
     U_next = ca.if_else(ok > 0.5, U_next, ca.repmat(i_map, N, 1))
+    # the estimator's innovation monitor and the blend to the map, as the EKF law's
+    r = estimator.monitor_statistic(est, m, p.monitor, p.model.torsion_bar.k_tb)
+    deg, deg_out, i_blend = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
+    # within the power stage's current-rate limit from the current applied last sample
+    i_tgt = SM.slewed({"i_tgt": i_blend}, Vars({"i_sent": xc.i_prev}), mp)[0]["i_tgt"]
     # the estimator's prediction with the current applied
-    nxt = {**mt.nxt, **estimator.predict(est, m, i_tgt, p.noise)}
+    nxt = {**mt.nxt, **deg, **estimator.predict(est, m, i_tgt, p.noise)}
     nxt.update({"w_tw": w_tw, "i_prev": i_tgt, "n_fallback": xc.n_fallback + fb})
     nxt.update({n: U_next[k] for k, n in enumerate(_u_names(N))})
     y = {
         "i_tgt": i_tgt, "T_assist": i_tgt * mp.n_w * mp.k_t, "T_ref": S[0], "i_ref": i_ref,
         "T_f_hat": T_f_hat, "F_r_hat": F_hat, "i_nmpc": u0, "i_map": i_map, "qp_ok": ok, "fallback": fb,
-        "n_fallback": xc.n_fallback + fb, "kkt_primal": kkt[0], "kkt_dual": kkt[1],
+        "n_fallback": xc.n_fallback + fb, "kkt_primal": kkt[0], "kkt_dual": kkt[1], **deg_out,
     }  # fmt: skip
     core = ca.Function(
         f"nmpc_core_{solver}", [xcs, ms, pcs],
@@ -607,8 +620,9 @@ def unconstrained_law(params: NMPCParams) -> DiscreteModel:
 
 
 def initial_state(params: NMPCParams) -> dict[str, float]:
-    """The estimator's initial state (:func:`controllers.estimator.initial`); guess and counters 0."""
-    return estimator.initial(1.0 / params.map.sample_rate, params.noise)
+    """The estimator's initial state (:func:`controllers.estimator.initial`), the law in command
+    (:func:`controllers.degrade.initial`); guess and counters 0."""
+    return {**estimator.initial(1.0 / params.map.sample_rate, params.noise), **degrade.initial()}
 
 
 def law(params: NMPCParams) -> AssistLaw:
@@ -658,7 +672,8 @@ def design_params(
     friction, data = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
     pre = lumped_column.presliding(p, friction, tuning.estimation.zeta)
     nz = estimator.design_noise(p, mp, tuning.estimator)
-    return NMPCParams(mp, estimator.model_params(p), nz, friction, pre, tuning), data
+    fb, mon = estimator.fallback(tuning.monitor), estimator.monitor_model(p, tuning.monitor)
+    return NMPCParams(mp, estimator.model_params(p), nz, friction, pre, tuning, fb, mon), data
 
 
 def design(
@@ -708,6 +723,7 @@ def design(
         "k_rack_100kmh": gain(rack_stiffness(p.vehicle, 100 / 3.6), "N/m", "the same at 100 km/h"),
         "kappa_ff": gain(est.kappa_ff, "1", "nmpc.toml estimation.kappa_ff"),
         "kappa_pred": gain(est.kappa_pred, "1", "nmpc.toml estimation.kappa_pred"),
+        **estimator.monitor_gains(params.fallback, params.monitor, t.monitor),
     }
     report = {
         "law": "nmpc", "gains": gains, "qp": {"solver": t.qp.solver, "max_iter": t.qp.max_iter},
@@ -730,6 +746,6 @@ SPEC = LawSpec(
     sensors=estimator.SENSORS,
     tuning=Tuning(NMPCTuning, default_tuning_path),
     initial=initial_state,
-    counters=(Counter("fallback", "1", "samples that fell back to the map", per_run="sum"),),
+    counters=(Counter("fallback", "1", "samples that fell back to the map", per_run="sum"), degrade.COUNTER),
     estimates=(Estimate("F_r_hat", "F_load", "N", "rack force"),),
 )

@@ -71,6 +71,8 @@ def quick_laws(plant: Any) -> dict[str, Any]:
     )
     corr = dataclasses.replace(corr, e_max=tun.correction.e_factor * e_peak)
     ekf = ekf_law.EKFCompensation(kappa=0.8)
+    md = registry.load_tuning("ekf").monitor
+    fb, mon = estimator.fallback(md), estimator.monitor_model(plant, md)
     return {
         "map": standard_map.law(mp),
         "comp": production.law(production.ProductionParams(mp, comp)),
@@ -79,6 +81,6 @@ def quick_laws(plant: Any) -> dict[str, Any]:
             lugre_observer.ObserverParams(mp, comp, friction, pre, lugre, corr, tun.fallback)
         ),
         "lugre-ff": lugre_ff.law(lugre_ff.LuGreParams(mp, comp, friction, pre, lugre)),
-        "ekf": ekf_law.law(ekf_law.EKFParams(mp, comp, estimator.model_params(plant), noise, ekf)),
+        "ekf": ekf_law.law(ekf_law.EKFParams(mp, comp, estimator.model_params(plant), noise, ekf, fb, mon)),
         "nmpc": nmpc.law(nmpc_params(plant)),
     }

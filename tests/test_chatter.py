@@ -33,17 +33,17 @@ class RawDerivativeParams:
 
 
 def update(xc, m, p: RawDerivativeParams):
-    nxt, out = SM.update(xc, m, p.map)
+    t = SM.map_terms(xc, m, p.map)
     Ts = 1.0 / p.map.sample_rate
     w_raw = (m.theta_m_s - xc.theta_m_prev) / Ts / p.map.n_w  # column speed by a raw difference [rad/s]
-    cmd = SM.command(out["T_assist"] - GAIN * w_raw, p.map)
-    return nxt, {**cmd, "T_raw": -GAIN * w_raw}
+    cmd, sent = SM.slewed(SM.command(t.T_boost + t.T_damp - GAIN * w_raw, p.map), xc, p.map)
+    return {**t.nxt, **sent}, {**cmd, "T_raw": -GAIN * w_raw}
 
 
 def raw_law(params: RawDerivativeParams):
     outputs = SM.OUTPUTS + (Signal("T_raw", "N*m", "raw derivative term"),)
     return SM.map_law_model(
-        "raw_derivative", SM.STATES, outputs, RawDerivativeParams, update, params.map, params
+        "raw_derivative", SM.STATES + SM.SLEW, outputs, RawDerivativeParams, update, params.map, params
     )
 
 

@@ -92,12 +92,19 @@ def test_jacobians_equal_finite_differences(plant, points, name):
 
 
 def test_controller_jacobian_equals_finite_differences(ctrl):
+    """The map's Jacobian at a point where the last current sent is this sample's command (as at
+    every steady operating point: the rate limit's slew is then inside its band, gain 1)."""
     cm, pc = ctrl.model, ctrl.pc
-    xc0 = cm.vector("state", {"T_prev": 2.1, "T_lead": 2.0, "theta_m_prev": 0.3, "omega_f": 4.0})
     m0 = cm.vector("input", {"T_tb_s": 2.2, "theta_m_s": 0.31, "v_veh_s": 5.0})
+    state = {"T_prev": 2.1, "T_lead": 2.0, "theta_m_prev": 0.3, "omega_f": 4.0, "i_sent": 0.0}
+    i_tgt = cm.output_names.index("i_tgt")
+    for _ in range(10):  # the slew reaches the command within a few samples
+        state["i_sent"] = float(np.array(cm.F(cm.vector("state", state), m0, pc)[1]).ravel()[i_tgt])
+    xc0 = cm.vector("state", state)
     K = linearize_discrete(cm, xc0, m0, pc)
     F = lambda xc, m: np.concatenate([np.array(v).ravel() for v in cm.F(xc, m, pc)])  # noqa: E731
-    J = _fd_jacobian(lambda z: F(z[:4], z[4:]), np.concatenate([xc0, m0]), np.ones(7))
+    n = len(xc0)
+    J = _fd_jacobian(lambda z: F(z[:n], z[n:]), np.concatenate([xc0, m0]), np.ones(n + len(m0)))
     exact = np.block([[K.A, K.B], [K.C, K.D]])
     assert np.allclose(exact, J, rtol=1e-5, atol=1e-6)
     assert K.dt == pytest.approx(1.0 / ctrl.params.sample_rate)
@@ -292,7 +299,7 @@ def test_python_control_functions_on_results(plant, ctrl, points):
 def test_sampled_loop_requires_same_timebase(plant, ctrl, points):
     G = plant_linear(plant, points["sliding"], "torque")
     cm = ctrl.model
-    K = linearize_discrete(cm, np.zeros(4), np.zeros(3), ctrl.pc)
+    K = linearize_discrete(cm, np.zeros(len(cm.state_names)), np.zeros(len(cm.input_names)), ctrl.pc)
     with pytest.raises(ValueError, match="same sample period"):
         sampled_loop(G, K, {n: SENSOR_SOURCES[n][0] for n in cm.input_names})
 
