@@ -18,6 +18,7 @@ from controllers import standard_map
 from plant.ceps import load_params
 from plant.friction import frictionless
 from studies.cli import main
+from studies.loops import slope_at, width_at
 from studies.vehicle import common as C
 from studies.vehicle import weave as W
 
@@ -37,10 +38,10 @@ def _parallelogram(F: float = 0.7, k: float = 3.0, A: float = 2.0, f: float = 0.
 def test_loop_widths_and_slopes_of_a_coulomb_loop() -> None:
     """Width of y at x = 0 is 2F, of x at y = 0 is 2F/k, the branch slope is k."""
     t, x, y = _parallelogram()
-    assert C.width_at(t, x, 0.0, y) == pytest.approx(2 * 0.7, rel=1e-9)
-    assert abs(C.width_at(t, y, 0.0, x)) == pytest.approx(2 * 0.7 / 3.0, rel=1e-3)
-    assert C.slope_at(t, x, 0.0, 0.2, x, y) == pytest.approx(3.0, rel=1e-9)
-    assert C.slope_at(t, x, 1.0, 0.2, x, y) == pytest.approx(3.0, rel=1e-9)
+    assert width_at(t, x, 0.0, y) == pytest.approx(2 * 0.7, rel=1e-9)
+    assert abs(width_at(t, y, 0.0, x)) == pytest.approx(2 * 0.7 / 3.0, rel=1e-3)
+    assert slope_at(t, x, 0.0, 0.2, x, y) == pytest.approx(3.0, rel=1e-9)
+    assert slope_at(t, x, 1.0, 0.2, x, y) == pytest.approx(3.0, rel=1e-9)
 
 
 def test_first_harmonic_and_lag_of_a_shifted_sine() -> None:

@@ -1,14 +1,8 @@
-"""What the on-centre studies share: the vehicle run, the amplitude search and the loop analysis.
+"""What the on-centre studies share: the vehicle run, the amplitude search and the harmonics.
 
-Loop analysis (``x`` and ``y`` two signals of a periodic run on the grid ``t`` [s]; a
-*branch* is a stretch where the signal that defines the level rises or falls):
+Loop widths and slopes (crossings, ``width_at``, ``slope_at``) are those of :mod:`studies.loops`.
+Harmonics of a periodic run (``y`` a signal on the grid ``t`` [s]):
 
-    values_at(t, s, level, y)   y where s crosses ``level``, rising and falling crossings
-                                (linear interpolation between the samples)
-    width_at                    mean(y at rising crossings) - mean(y at falling crossings)
-    slope_at(t, s, level, w, x, y)
-                                per crossing of ``level`` by s, the least-squares slope dy/dx
-                                over the contiguous samples with |s - level| < w; their mean
     first_harmonic(t, y, f)     y_1 = 2/T_w int y e^{-j 2 pi f t} dt over the last whole periods T_w:
                                 amplitude and phase
     lag(t, ref, y, f)           (phase(ref) - phase(y)) / (2 pi f), wrapped to half a period [s]
@@ -150,56 +144,7 @@ def find_amplitude(
     return AmplitudeSearch(A, peak, ts, history, abs(peak / target - 1.0) <= tolerance)
 
 
-# ---------------------------------------------------------------------------------- loop analysis
-def crossings(t: np.ndarray, s: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
-    """Interpolated times [s] where ``s`` crosses ``level``, and their direction (+1 rising, -1 falling)."""
-    d = np.asarray(s, float) - level
-    k = np.nonzero((d[:-1] < 0) & (d[1:] >= 0) | (d[:-1] > 0) & (d[1:] <= 0))[0]
-    k = k[d[k + 1] != d[k]]
-    frac = -d[k] / (d[k + 1] - d[k])
-    return t[k] + frac * (t[k + 1] - t[k]), np.sign(d[k + 1] - d[k])
-
-
-def values_at(t: np.ndarray, s: np.ndarray, level: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``y`` at the rising and at the falling crossings of ``level`` by ``s`` (module docstring)."""
-    tc, direction = crossings(t, s, level)
-    yc = np.interp(tc, t, y)
-    return yc[direction > 0], yc[direction < 0]
-
-
-def width_at(t: np.ndarray, s: np.ndarray, level: float, y: np.ndarray) -> float:
-    """``mean(y rising) - mean(y falling)`` at the crossings of ``level`` by ``s`` (NaN without both)."""
-    up, down = values_at(t, s, level, y)
-    return float(np.mean(up) - np.mean(down)) if up.size and down.size else math.nan
-
-
-def slope_at(
-    t: np.ndarray, s: np.ndarray, level: float, window: float, x: np.ndarray, y: np.ndarray
-) -> float:
-    """Mean least-squares slope ``dy/dx`` around the crossings of ``level`` by ``s`` (module docstring).
-
-    Around each crossing the fit uses the contiguous samples with ``|s - level| < window``
-    (at least three; fewer leave that crossing out). NaN when no crossing qualifies.
-    """
-    near = np.abs(np.asarray(s, float) - level) < window
-    slopes = []
-    for tc in crossings(t, s, level)[0]:
-        k = int(np.clip(np.searchsorted(t, tc), 0, len(t) - 1))
-        if not near[k]:
-            k = k - 1 if k > 0 and near[k - 1] else k
-        if not near[k]:
-            continue
-        lo, hi = k, k
-        while lo > 0 and near[lo - 1]:
-            lo -= 1
-        while hi < len(t) - 1 and near[hi + 1]:
-            hi += 1
-        if hi - lo + 1 < 3 or np.ptp(x[lo : hi + 1]) == 0:
-            continue
-        slopes.append(np.polyfit(x[lo : hi + 1], y[lo : hi + 1], 1)[0])
-    return float(np.mean(slopes)) if slopes else math.nan
-
-
+# ------------------------------------------------------------------------------------ harmonics
 def first_harmonic(t: np.ndarray, y: np.ndarray, f: float) -> tuple[float, float]:
     """Amplitude [unit of y] and phase [rad] of ``y``'s component at ``f`` [Hz] (whole periods of ``t``)."""
     # whole periods; a grid that ends one sample short of the last period still counts it

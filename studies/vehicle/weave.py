@@ -6,7 +6,7 @@ the angle rig (driver port "angle"), the assist law of the context in the loop, 
 correction from the steady single-track gain, :func:`studies.vehicle.common.find_amplitude`)
 so that the peak lateral acceleration ``(max a_y - min a_y) / 2`` over the analysed periods is
 ``lateral_acceleration``. After ``settle`` seconds, ``periods`` whole periods are analysed
-(:mod:`studies.vehicle.common`: crossings by linear interpolation, slopes by least squares
+(:mod:`studies.loops`: crossings by linear interpolation, slopes by least squares
 over ``|a_y - level| < slope_window``; g = g_n = 9.80665 m/s^2), after Norman (1984), with
 ``T_sw`` the hands' torque on the wheel ``T_tb + J_sw omega_sw'``
 (:func:`studies.vehicle.common.hand_torque`; the rig's sampled reaction torque carries a
@@ -56,6 +56,7 @@ from ceps_ctrl.errors import ParameterError
 from ceps_ctrl.params import array_param, int_param, param
 from controllers.base import AssistLaw
 from plant.friction import frictionless, scale_friction
+from studies.loops import slope_at, width_at
 from studies.scenario import Integration
 from studies.standard._rigsim import run_cases
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
@@ -115,14 +116,14 @@ def weave_metrics(w: dict[str, np.ndarray], f: float, sc: WeaveScenario) -> dict
     t, th, T, a, r = w["t"], w["theta"], w["T"], w["a_y"], w["omega_z"]
     L, win = sc.gradient_level, sc.slope_window
     return {
-        "torque_at_0g": 0.5 * abs(C.width_at(t, a, 0.0, T)),
-        "torque_gradient_0g": C.slope_at(t, a, 0.0, win, a, T),
-        "torque_gradient_01g": 0.5 * (C.slope_at(t, a, L, win, a, T) + C.slope_at(t, a, -L, win, a, T)),
-        "lateral_acceleration_deadband": abs(C.width_at(t, T, 0.0, a)),
-        "torque_deadband": abs(C.width_at(t, th, 0.0, T)),
-        "torque_hysteresis": abs(C.width_at(t, T, 0.0, th)),
-        "steering_sensitivity": 0.5 * (C.slope_at(t, a, L, win, th, a) + C.slope_at(t, a, -L, win, th, a)),
-        "angle_deadband": abs(C.width_at(t, a, 0.0, th)),
+        "torque_at_0g": 0.5 * abs(width_at(t, a, 0.0, T)),
+        "torque_gradient_0g": slope_at(t, a, 0.0, win, a, T),
+        "torque_gradient_01g": 0.5 * (slope_at(t, a, L, win, a, T) + slope_at(t, a, -L, win, a, T)),
+        "lateral_acceleration_deadband": abs(width_at(t, T, 0.0, a)),
+        "torque_deadband": abs(width_at(t, th, 0.0, T)),
+        "torque_hysteresis": abs(width_at(t, T, 0.0, th)),
+        "steering_sensitivity": 0.5 * (slope_at(t, a, L, win, th, a) + slope_at(t, a, -L, win, th, a)),
+        "angle_deadband": abs(width_at(t, a, 0.0, th)),
         "yaw_rate_lag": C.lag(t, th, r, f),
         "peak_lateral_acceleration": 0.5 * float(np.ptp(a)),
         "steering_amplitude": 0.5 * float(np.ptp(th)),
