@@ -229,24 +229,11 @@ def _build_steady(model: Model, spec: SteadySpec) -> _Steady:
     uu = ca.vertcat(*[
         zs[len(free_x) + free_u.index(n)] if n in free_u else us[i] for i, n in enumerate(model.input_names)
     ])  # fmt: skip
-    xdot = model.f(x, uu, ps)
-    res, labels = [], []
-    for n in spec.zero_rates:
-        res.append(xdot[model.index("state", n)])
-        labels.append(f"d{n}/dt = 0")
-    if spec.steady_outputs:
-        ydot = _ydot_function(model)(x, uu, ps)
-        for combo in spec.steady_outputs:
-            res.append(sum(w * ydot[model.index("output", n)] for n, w in combo.items()))
-            labels.append("d/dt(" + " + ".join(f"{w:g} {n}" for n, w in combo.items()) + ") = 0")
+    res, labels = _rate_equations(model, spec, x, uu, ps)
     for i, n in enumerate(targets):  # their labels carry the values (find_steady)
         res.append(x[model.index("state", n)] - ts[i])
     r = ca.vertcat(*res)
-    if r.numel() != zs.numel():
-        raise OperatingPointError(
-            f"{r.numel()} equations for {zs.numel()} unknowns ({len(free_x)} states, free inputs {free_u}): "
-            "fix states or free inputs so that they match"
-        )
+    _check_square(r, zs, free_x, free_u)
     rf = ca.Function(f"{model.name}_steady", [zs, xf, us, ts, ps], [r, ca.jacobian(r, zs)])
     uf = ca.Function(f"{model.name}_steady_u", [zs, xf, us, ps], [uu])
     return _Steady(rf, uf, labels, free_x, free_u, fixed, targets)
@@ -294,13 +281,8 @@ def find_steady(
         r, J = st.res(z, xfix, uvec, tv, pv)
         return np.array(r), np.array(J)
 
-    zscale = np.array([x_scale.get(n, 1.0) for n in st.free_x] + [u_scale.get(n, 1.0) for n in st.free_u])
-    z0 = np.array([float(x0.get(n, 0.0)) for n in st.free_x] + [float(u.get(n, 0.0)) for n in st.free_u])
-    z, err, it = _newton(rf, z0, zscale, labels, st.free_u, len(st.free_x), tol, max_iter)
-    xv = {
-        n: float(z[st.free_x.index(n)]) if n in st.free_x else float(spec.fixed_states[n])
-        for n in model.state_names
-    }
+    z, err, it = _solve(rf, st.free_x, st.free_u, x0, u, x_scale, u_scale, labels, tol, max_iter)
+    xv = _state_values(model, spec, st.free_x, z)
     uv_vec = np.array(st.inputs(z, xfix, uvec, pv)).ravel()
     uv = dict(zip(model.input_names, uv_vec.tolist(), strict=True))
     xd = np.array(model.f(model.vector("state", xv), uv_vec, pv)).ravel()
@@ -308,6 +290,66 @@ def find_steady(
         x=xv, u=uv, xdot=dict(zip(model.state_names, xd.tolist(), strict=True)), xc={}, c={},
         residual=err, iterations=it,
     )  # fmt: skip
+
+
+def _rate_equations(
+    model: Model, spec: SteadySpec, x: ca.SX, u: ca.SX, p: ca.SX | ca.DM
+) -> tuple[list[ca.SX], list[str]]:
+    """The rate conditions of ``spec`` at state ``x`` and input ``u`` [SI], with their labels.
+
+    ``dx_i/dt = f_i(x, u, p) = 0`` for each of ``spec.zero_rates`` and
+    ``d/dt(sum_k w_k y_k) = sum_k w_k dy_k/dt = 0`` for each combination of ``spec.steady_outputs``
+    (``dy/dt = dh/dx f`` with held inputs, :func:`_ydot_function`).
+    """
+    xdot = model.f(x, u, p)
+    res, labels = [], []
+    for n in spec.zero_rates:
+        res.append(xdot[model.index("state", n)])
+        labels.append(f"d{n}/dt = 0")
+    if spec.steady_outputs:
+        ydot = _ydot_function(model)(x, u, p)
+        for combo in spec.steady_outputs:
+            res.append(sum(w * ydot[model.index("output", n)] for n, w in combo.items()))
+            labels.append("d/dt(" + " + ".join(f"{w:g} {n}" for n, w in combo.items()) + ") = 0")
+    return res, labels
+
+
+def _check_square(r: ca.SX, z: ca.SX, free_x: list[str], free_u: list[str]) -> None:
+    """Refuse a steady condition whose number of equations ``r`` differs from its unknowns ``z``."""
+    if r.numel() != z.numel():
+        raise OperatingPointError(
+            f"{r.numel()} equations for {z.numel()} unknowns ({len(free_x)} states, free inputs {free_u}): "
+            "fix states or free inputs so that they match"
+        )
+
+
+def _solve(
+    rf: Any,
+    free_x: list[str],
+    free_u: list[str],
+    x0: Mapping[str, float],
+    u: Mapping[str, float],
+    x_scale: Mapping[str, float],
+    u_scale: Mapping[str, float],
+    labels: list[str],
+    tol: float,
+    max_iter: int,
+) -> tuple[np.ndarray, float, int]:
+    """:func:`_newton` on the unknowns ``z = (free states, free inputs)`` from the guesses ``x0``, ``u`` [SI].
+
+    Unnamed guesses start at 0, unnamed scales at 1.
+    """
+    zscale = np.array([x_scale.get(n, 1.0) for n in free_x] + [u_scale.get(n, 1.0) for n in free_u])
+    z0 = np.array([float(x0.get(n, 0.0)) for n in free_x] + [float(u.get(n, 0.0)) for n in free_u])
+    return _newton(rf, z0, zscale, labels, free_u, len(free_x), tol, max_iter)
+
+
+def _state_values(model: Model, spec: SteadySpec, free_x: list[str], z: np.ndarray) -> dict[str, float]:
+    """The state by name [SI]: the free states from the solution ``z``, the held ones from ``spec``."""
+    return {
+        n: float(z[free_x.index(n)]) if n in free_x else float(spec.fixed_states[n])
+        for n in model.state_names
+    }
 
 
 def _newton(
@@ -399,38 +441,20 @@ def _find_steady_joint(
         c_sym[controller.model.output_names.index(n)] if n in cmds else u_open[model.index("input", n)]
         for n in model.input_names
     ])  # fmt: skip
-    xdot = model.f(x, uu, pp)
-    res, labels = [], []
-    for n in spec.zero_rates:
-        res.append(xdot[model.index("state", n)])
-        labels.append(f"d{n}/dt = 0")
-    if spec.steady_outputs:
-        ydot = _ydot_function(model)(x, uu, pp)
-        for combo in spec.steady_outputs:
-            res.append(sum(w * ydot[model.index("output", n)] for n, w in combo.items()))
-            labels.append("d/dt(" + " + ".join(f"{w:g} {n}" for n, w in combo.items()) + ") = 0")
+    res, labels = _rate_equations(model, spec, x, uu, pp)
     for n, v in spec.targets.items():
         res.append(x[model.index("state", n)] - v)
         labels.append(f"{n} = {v:g}")
     r = ca.vertcat(*res)
-    if r.numel() != zs.numel():
-        raise OperatingPointError(
-            f"{r.numel()} equations for {zs.numel()} unknowns ({len(free_x)} states, free inputs {free_u}): "
-            "fix states or free inputs so that they match"
-        )
+    _check_square(r, zs, free_x, free_u)
     fn = ca.Function("op_res", [zs], [r, ca.jacobian(r, zs)])
 
     def rf(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rv, J = fn(z)
         return np.array(rv), np.array(J)
 
-    zscale = np.array([x_scale.get(n, 1.0) for n in free_x] + [u_scale.get(n, 1.0) for n in free_u])
-    z0 = np.array([float(x0.get(n, 0.0)) for n in free_x] + [float(u.get(n, 0.0)) for n in free_u])
-    z, err, it = _newton(rf, z0, zscale, labels, free_u, len(free_x), tol, max_iter)
-    xv = {
-        n: float(z[free_x.index(n)]) if n in free_x else float(spec.fixed_states[n])
-        for n in model.state_names
-    }
+    z, err, it = _solve(rf, free_x, free_u, x0, u, x_scale, u_scale, labels, tol, max_iter)
+    xv = _state_values(model, spec, free_x, z)
     out = [np.array(o).ravel() for o in ca.Function("op_out", [zs], [uu, xc_sym, c_sym])(z)]
     uv = dict(zip(model.input_names, out[0].tolist(), strict=True))
     xd = np.array(model.f(model.vector("state", xv), out[0], p)).ravel()
