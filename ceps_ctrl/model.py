@@ -63,7 +63,66 @@ def _names(sigs: Sequence[Signal]) -> list[str]:
     return [s.name for s in sigs]
 
 
-class Model:
+class _NamedSignals:
+    """Named access to the declared ``states``, ``inputs`` and ``outputs`` and the ``param_cls`` vector.
+
+    What a continuous :class:`Model` and a sampled :class:`DiscreteModel` share: a vector of a
+    kind is indexed by signal name, never by position.
+    """
+
+    states: tuple[Signal, ...]
+    inputs: tuple[Signal, ...]
+    outputs: tuple[Signal, ...]
+    param_cls: type
+
+    @property
+    def state_names(self) -> list[str]:
+        return _names(self.states)
+
+    @property
+    def input_names(self) -> list[str]:
+        return _names(self.inputs)
+
+    @property
+    def output_names(self) -> list[str]:
+        return _names(self.outputs)
+
+    def signals(self, kind: str) -> tuple[Signal, ...]:
+        """The declared signals of ``kind`` ("state", "input" or "output")."""
+        return {"state": self.states, "input": self.inputs, "output": self.outputs}[kind]
+
+    def index(self, kind: str, name: str) -> int:
+        """Position of signal ``name`` of ``kind``; a SignalError lists the names."""
+        names = _names(self.signals(kind))
+        try:
+            return names.index(name)
+        except ValueError:
+            raise SignalError(name, kind, names) from None
+
+    def unit(self, kind: str, name: str) -> str:
+        return self.signals(kind)[self.index(kind, name)].unit
+
+    def vector(self, kind: str, values: Mapping[str, float] | None = None) -> np.ndarray:
+        """A vector of ``kind`` from a name -> value map (unnamed entries are 0)."""
+        sigs = self.signals(kind)
+        out = np.zeros(len(sigs))
+        for name, v in (values or {}).items():
+            out[self.index(kind, name)] = v
+        return out
+
+    def named(self, kind: str, vec: np.ndarray) -> dict[str, np.ndarray]:
+        """Split a vector (or an array with signals along axis 0) into a name map."""
+        vec = np.asarray(vec)
+        return {s.name: vec[i] for i, s in enumerate(self.signals(kind))}
+
+    def pvec(self, params: Any) -> np.ndarray:
+        """The parameter vector of ``params`` in the model's order."""
+        if not isinstance(params, self.param_cls):
+            raise TypeError(f"expected {self.param_cls.__name__}, got {type(params).__name__}")
+        return np.asarray(P.flatten(params), dtype=float)
+
+
+class Model(_NamedSignals):
     """A continuous-time model with named states, inputs, outputs and parameters.
 
     Args:
@@ -132,19 +191,7 @@ class Model:
         if missing or extra:
             raise ValueError(f"{what}: missing {missing}, undeclared {extra}")
 
-    # -- names ----------------------------------------------------------------
-    @property
-    def state_names(self) -> list[str]:
-        return _names(self.states)
-
-    @property
-    def input_names(self) -> list[str]:
-        return _names(self.inputs)
-
-    @property
-    def output_names(self) -> list[str]:
-        return _names(self.outputs)
-
+    # -- sizes ----------------------------------------------------------------
     @property
     def nx(self) -> int:
         return len(self.states)
@@ -156,40 +203,6 @@ class Model:
     @property
     def ny(self) -> int:
         return len(self.outputs)
-
-    def signals(self, kind: str) -> tuple[Signal, ...]:
-        """The declared signals of ``kind`` ("state", "input" or "output")."""
-        return {"state": self.states, "input": self.inputs, "output": self.outputs}[kind]
-
-    def index(self, kind: str, name: str) -> int:
-        """Position of signal ``name`` of ``kind``; a SignalError lists the names."""
-        names = _names(self.signals(kind))
-        try:
-            return names.index(name)
-        except ValueError:
-            raise SignalError(name, kind, names) from None
-
-    def unit(self, kind: str, name: str) -> str:
-        return self.signals(kind)[self.index(kind, name)].unit
-
-    def vector(self, kind: str, values: Mapping[str, float] | None = None) -> np.ndarray:
-        """A vector of ``kind`` from a name -> value map (unnamed entries are 0)."""
-        sigs = self.signals(kind)
-        out = np.zeros(len(sigs))
-        for name, v in (values or {}).items():
-            out[self.index(kind, name)] = v
-        return out
-
-    def named(self, kind: str, vec: np.ndarray) -> dict[str, np.ndarray]:
-        """Split a vector (or an array with signals along axis 0) into a name map."""
-        vec = np.asarray(vec)
-        return {s.name: vec[i] for i, s in enumerate(self.signals(kind))}
-
-    def pvec(self, params: Any) -> np.ndarray:
-        """The parameter vector of ``params`` in the model's order."""
-        if not isinstance(params, self.param_cls):
-            raise TypeError(f"expected {self.param_cls.__name__}, got {type(params).__name__}")
-        return np.asarray(P.flatten(params), dtype=float)
 
     # -- evaluation -------------------------------------------------------------
     def evaluate(self, x: Mapping[str, float], u: Mapping[str, float], params: Any) -> tuple[dict, dict]:
@@ -260,7 +273,7 @@ class Model:
 Update = Callable[[Vars, Vars, Any], tuple[dict[str, Any], dict[str, Any]]]
 
 
-class DiscreteModel:
+class DiscreteModel(_NamedSignals):
     """A sampled system ``xc[k+1], y[k] = F(xc[k], u[k], p)`` with named signals.
 
     Assist laws are DiscreteModels: their inputs are sensor samples, their
@@ -312,28 +325,6 @@ class DiscreteModel:
         )
         self._sym = (xc, u, p, nxt, y)
         self._abcd: ca.Function | None = None
-
-    signals = Model.signals
-    index = Model.index
-    vector = Model.vector
-    named = Model.named
-
-    @property
-    def state_names(self) -> list[str]:
-        return _names(self.states)
-
-    @property
-    def input_names(self) -> list[str]:
-        return _names(self.inputs)
-
-    @property
-    def output_names(self) -> list[str]:
-        return _names(self.outputs)
-
-    def pvec(self, params: Any) -> np.ndarray:
-        if not isinstance(params, self.param_cls):
-            raise TypeError(f"expected {self.param_cls.__name__}, got {type(params).__name__}")
-        return np.asarray(P.flatten(params), dtype=float)
 
     def jacobians(self) -> ca.Function:
         """``(xc, m, pc) -> (A, B, C, D)``: exact Jacobians of the update and the outputs."""
