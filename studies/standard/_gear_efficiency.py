@@ -27,6 +27,7 @@ from ceps_ctrl.params import int_param, param
 from plant import rigs
 from plant.ceps import state_scales
 from studies.standard._rigsim import RigIntegration, simulate_rig, steady_mean
+from studies.study import Metric
 
 
 @dataclass(frozen=True)
@@ -128,3 +129,42 @@ def plot_efficiency(
             ax.plot(np.asarray(x)[~ok], np.zeros(int(np.sum(~ok))), ls="none", marker=mk, mfc="none",
                     color=color, clip_on=False,
                     label=f"{what}: no power output (below the preload friction), masked")
+
+
+def finish_efficiency_axis(ax: Any, title: str) -> None:
+    """Label, limit (``eta`` in [0, 1], loads from 0) and title an efficiency panel; its legend last."""
+    ax.set_ylabel("efficiency [1]")
+    ax.set_title(title, fontsize=10)
+    ax.set_ylim(0, 1)
+    ax.set_xlim(left=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+
+
+def max_rel_dev(eta: np.ndarray, eta_cf: np.ndarray, compared: np.ndarray) -> float:
+    """``max |eta / eta_cf - 1|`` [1] of the model against a closed form over the ``compared`` points.
+
+    NaN where no point is compared (every load masked or below the comparison's start).
+    """
+    dev = np.abs(eta / eta_cf - 1)[compared]
+    return float(dev.max()) if dev.size else float("nan")
+
+
+def end_metrics(d: dict[str, np.ndarray]) -> dict[str, Metric]:
+    """Both model efficiencies [1] at the largest load of the sweep ``d`` (``eta_fwd``, ``eta_back``)."""
+    return {
+        "eta_fwd_max_load": Metric(float(d["eta_fwd"][-1]), "1", "forward efficiency at the largest load"),
+        "eta_back_max_load": Metric(float(d["eta_back"][-1]), "1", "backward efficiency at the largest load"),
+    }
+
+
+def masked_metrics(ok_f: np.ndarray, ok_b: np.ndarray) -> dict[str, Metric]:
+    """How many loads of each direction had no power output (masked) [1]."""
+    return {
+        "masked_fwd": Metric(float(np.sum(~ok_f)), "1", "forward loads without power output (masked)"),
+        "masked_back": Metric(float(np.sum(~ok_b)), "1", "backward loads without power output (masked)"),
+    }
+
+
+# why an efficiency is missing, the note of both efficiency studies
+MASKED_NOTE = "efficiency masked where the intended driver supplies no power (both ports feed the friction)"

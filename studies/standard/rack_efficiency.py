@@ -44,11 +44,16 @@ from ceps_ctrl import lugre
 from ceps_ctrl.params import array_param, param
 from plant.components.mesh import crossed_helical_geometry
 from studies.standard._gear_efficiency import (
+    MASKED_NOTE,
     EffCase,
     SteadyRun,
     closed_form,
+    end_metrics,
+    finish_efficiency_axis,
     kinematic_ratio,
     masked_eta,
+    masked_metrics,
+    max_rel_dev,
     plot_efficiency,
     run_case,
 )
@@ -172,13 +177,8 @@ def run(ctx: StudyContext) -> StudyResult:
     ax.plot(kN, d["eta_back_mesh"], "k:", lw=1, label="backward, constant-mu mesh closed form")
     ax.plot(kN, d["eta_fwd_guide"], "C0--", lw=1, label="forward, closed form with guide and bearing")
     ax.plot(kN, d["eta_back_guide"], "C1:", lw=1, label="backward, closed form with guide and bearing")
-    ax.set_ylabel("efficiency [1]")
-    ax.set_title(f"Paper Fig. 10: rack and pinion efficiency, both power-flow directions, pinion at "
-                 f"{sc.pinion_speed * 60 / (2 * np.pi):.3g} rpm", fontsize=10)
-    ax.set_ylim(0, 1)
-    ax.set_xlim(left=0)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    finish_efficiency_axis(ax, f"Paper Fig. 10: rack and pinion efficiency, both power-flow directions, "
+                               f"pinion at {sc.pinion_speed * 60 / (2 * np.pi):.3g} rpm")
     # the closed forms lie within a few per cent of the model: their deviation is drawn, not hidden
     for k, color, marker, what in (("fwd", "C0", "o", "forward"), ("back", "C1", "s", "backward")):
         ok = d[f"valid_{k}"] > 0.5
@@ -202,22 +202,17 @@ def run(ctx: StudyContext) -> StudyResult:
     dev.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     hi = d["load"] >= sc.compare_above
-    metrics = {
-        "eta_fwd_max_load": Metric(float(d["eta_fwd"][-1]), "1", "forward efficiency at the largest load"),
-        "eta_back_max_load": Metric(float(d["eta_back"][-1]), "1", "backward efficiency at the largest load"),
-    }
+    metrics = end_metrics(d)
     for k in ("fwd", "back"):
         for ref in ("mesh", "guide"):
             ok = d[f"valid_{k}"] > 0.5
-            dev = np.abs(d[f"eta_{k}"] / d[f"eta_{k}_{ref}"] - 1)[hi & ok]
             metrics[f"max_rel_dev_{k}_{ref}"] = Metric(
-                float(dev.max()) if dev.size else float("nan"), "1",
+                max_rel_dev(d[f"eta_{k}"], d[f"eta_{k}_{ref}"], hi & ok), "1",
                 f"largest |eta/eta_cf - 1| ({k}, {ref} closed form) at loads >= compare_above",
             )
-    metrics["masked_fwd"] = Metric(float(np.sum(~ok_f)), "1", "forward loads without power output (masked)")
-    metrics["masked_back"] = Metric(float(np.sum(~ok_b)), "1", "backward loads without power output (masked)")
+    metrics.update(masked_metrics(ok_f, ok_b))
     units = {k: ("N" if k == "load" else "1") for k in d}
-    notes = ["efficiency masked where the intended driver supplies no power (both ports feed the friction)"]
+    notes = [MASKED_NOTE]
     return StudyResult(figures={"efficiency": fig}, tables={"efficiency": Table(d, units)}, metrics=metrics,
                        notes=notes)
 

@@ -26,10 +26,15 @@ import numpy as np
 from ceps_ctrl.params import array_param, param
 from plant.components.mesh import efficiency_closed_form, worm_geometry
 from studies.standard._gear_efficiency import (
+    MASKED_NOTE,
     EffCase,
     SteadyRun,
     closed_form,
+    end_metrics,
+    finish_efficiency_axis,
     masked_eta,
+    masked_metrics,
+    max_rel_dev,
     plot_efficiency,
     run_case,
 )
@@ -96,30 +101,21 @@ def run(ctx: StudyContext) -> StudyResult:
     ax.plot(np.where(ok_b, d["T_wheel_back"], np.nan), d["eta_back_cf"], "k:", lw=1,
             label="backward, constant-mu closed form")
     ax.set_xlabel("wheel-side load torque |T_ww| [N m]")
-    ax.set_ylabel("efficiency [1]")
-    ax.set_title(f"Paper Fig. 7: worm gear efficiency, both power-flow directions, wheel at "
-                 f"{sc.wheel_speed * 60 / (2 * np.pi):.3g} rpm", fontsize=10)
-    ax.set_ylim(0, 1)
-    ax.set_xlim(left=0)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    finish_efficiency_axis(ax, f"Paper Fig. 7: worm gear efficiency, both power-flow directions, wheel at "
+                               f"{sc.wheel_speed * 60 / (2 * np.pi):.3g} rpm")
     hi = d["load"] >= sc.compare_above
-    dev_f = np.abs(d["eta_fwd"] / d["eta_fwd_cf"] - 1)[hi & ok_f]
-    dev_b = np.abs(d["eta_back"] / d["eta_back_cf"] - 1)[hi & ok_b]
     units = {k: ("N*m" if k.startswith("T_") or k == "load" else "1") for k in d}
     metrics = {
-        "eta_fwd_max_load": Metric(float(d["eta_fwd"][-1]), "1", "forward efficiency at the largest load"),
-        "eta_back_max_load": Metric(float(d["eta_back"][-1]), "1", "backward efficiency at the largest load"),
+        **end_metrics(d),
         "eta_fwd_closed_form": Metric(float(d["eta_fwd_cf"][-1]), "1", "constant-mu closed form, forward"),
         "eta_back_closed_form": Metric(float(d["eta_back_cf"][-1]), "1", "constant-mu closed form, backward"),
-        "max_rel_dev_fwd": Metric(float(dev_f.max()) if dev_f.size else float("nan"), "1",
+        "max_rel_dev_fwd": Metric(max_rel_dev(d["eta_fwd"], d["eta_fwd_cf"], hi & ok_f), "1",
                                   "largest |eta/eta_cf - 1| forward at loads >= compare_above"),
-        "max_rel_dev_back": Metric(float(dev_b.max()) if dev_b.size else float("nan"), "1",
+        "max_rel_dev_back": Metric(max_rel_dev(d["eta_back"], d["eta_back_cf"], hi & ok_b), "1",
                                    "largest |eta/eta_cf - 1| backward at loads >= compare_above"),
-        "masked_fwd": Metric(float(np.sum(~ok_f)), "1", "forward loads without power output (masked)"),
-        "masked_back": Metric(float(np.sum(~ok_b)), "1", "backward loads without power output (masked)"),
+        **masked_metrics(ok_f, ok_b),
     }
-    notes = ["efficiency masked where the intended driver supplies no power (both ports feed the friction)"]
+    notes = [MASKED_NOTE]
     return StudyResult(figures={"efficiency": fig}, tables={"efficiency": Table(d, units)}, metrics=metrics,
                        notes=notes)
 
