@@ -7,6 +7,7 @@ import functools
 import json
 import math
 import tomllib
+from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +42,10 @@ def _tree(default_tree: dict[str, Any], **changes: Any) -> dict[str, Any]:
     return tree
 
 
-def _problems(tree: dict[str, Any]) -> list[str]:
-    """The problem lines that loading ``tree`` reports (fails if it loads)."""
+def _problems(tree: dict[str, Any], cls: type = CepsParams) -> list[str]:
+    """The problem lines that loading ``tree`` as ``cls`` reports (fails if it loads)."""
     with pytest.raises(ParameterError) as info:
-        P.load(CepsParams, tree)
+        P.load(cls, tree)
     return info.value.problems
 
 
@@ -74,10 +75,7 @@ def test_default_set_loads_with_expected_si_values() -> None:
 def test_units_convert_to_si(default_tree: dict[str, Any], key: str, text: str, si: float) -> None:
     """A value written with a unit is converted to the field's SI unit."""
     p = P.load(CepsParams, _tree(default_tree, **{key: text}))
-    obj: Any = p
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    assert obj == pytest.approx(si, rel=1e-12)
+    assert attrgetter(key)(p) == pytest.approx(si, rel=1e-12)
 
 
 def test_bare_number_is_si(default_tree: dict[str, Any]) -> None:
@@ -471,10 +469,7 @@ def test_shipped_file_loads_with_the_same_si_values(path_cls: tuple[Path, type])
 def test_angular_units_in_a_set(default_tree: dict[str, Any], key: str, text: str, si: float) -> None:
     """A frequency converts to an angular-rate field with 2 pi; per-degree and per-rpm units convert."""
     p = P.load(CepsParams, _tree(default_tree, **{key: text}))
-    obj: Any = p
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    assert obj == pytest.approx(si, rel=1e-12)
+    assert attrgetter(key)(p) == pytest.approx(si, rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -506,15 +501,11 @@ def test_angle_mismatch_in_a_set_is_named(
 
 def test_angular_rate_for_the_map_rate_is_refused() -> None:
     """The controller's sample rate (Hz) refuses an angular rate, naming the key and the Hz value."""
-    from controllers.standard_map import StandardMapParams
-    from controllers.standard_map import default_params_path as map_path
-
-    tree = tomllib.loads(map_path().read_text())
+    tree = _map_tree()
     tree["sample_rate"] = "6283.185307179586 rad/s"
-    with pytest.raises(ParameterError) as info:
-        P.load(StandardMapParams, tree)
-    assert len(info.value.problems) == 1
-    assert info.value.problems[0].startswith("sample_rate:") and "write 1000 Hz" in info.value.problems[0]
+    problems = _map_problems(tree)
+    assert len(problems) == 1
+    assert problems[0].startswith("sample_rate:") and "write 1000 Hz" in problems[0]
 
 
 # --- plausible ranges ---------------------------------------------------------------------------------
@@ -615,9 +606,8 @@ def test_implausible_fields_are_named(default_tree: dict[str, Any], key: str, va
 def test_implausible_array_warns_once_per_field() -> None:
     """A boost table with assist beyond 100 N m warns once, naming the worst element and the count."""
     from controllers.standard_map import StandardMapParams
-    from controllers.standard_map import default_params_path as map_path
 
-    tree = tomllib.loads(map_path().read_text())
+    tree = _map_tree()
     tree["boost"]["T_assist"][0][5] = 400.0
     tree["boost"]["T_assist"][0][6] = 400.0
     tree["boost"]["T_assist"][1][6] = 150.0
@@ -696,9 +686,7 @@ def _map_tree() -> dict[str, Any]:
 def _map_problems(tree: dict[str, Any]) -> list[str]:
     from controllers.standard_map import StandardMapParams
 
-    with pytest.raises(ParameterError) as info:
-        P.load(StandardMapParams, tree)
-    return info.value.problems
+    return _problems(tree, StandardMapParams)
 
 
 def test_map_rules_skip_failed_fields() -> None:
