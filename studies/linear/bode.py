@@ -35,8 +35,15 @@ from ceps_ctrl.linearize import drop_conserved
 from ceps_ctrl.params import int_param, param
 from ceps_ctrl.units import format_si
 from studies.linear._rack_load import loaded_point
-from studies.linear.common import OperatingPointSpec, assist_loop, plant_linear, response
-from studies.study import Metric, Study, StudyContext, StudyResult, Table
+from studies.linear.common import (
+    OperatingPointSpec,
+    assist_loop,
+    attach_figure,
+    plant_linear,
+    regime_text,
+    response,
+)
+from studies.study import Metric, Study, StudyContext, StudyResult
 
 # output -> (physical name, SI unit per N m, plot scale, plot unit)
 OUTPUTS = {
@@ -150,8 +157,7 @@ def run(ctx: StudyContext) -> StudyResult:
         res.metrics["x_r_T_drv_open_static_hand"] = Metric(
             1.0 / (sc.rack_load * G_r), "m/(N*m)", "quasi-static hand value 1 / (k_ld G), assist off"
         )
-    regime = ("friction presliding (at rest)" if sc.op.regime == "rest"
-              else f"friction sliding (steering through centre at {sc.op.rate:g} rad/s)")
+    regime = regime_text(sc.op)
     fig.suptitle(
         "Linearised direct input (the conditions of paper Fig. 12): driver torque to steering-wheel angle "
         "and rack travel\n"
@@ -161,10 +167,7 @@ def run(ctx: StudyContext) -> StudyResult:
         f"v = {sc.op.v_veh * 3.6:g} km/h",
         fontsize=10,
     )
-    fig.tight_layout()
-    res.figures["bode"] = fig
-    res.tables["bode"] = Table(cols, units)
-    res.notes.append(f"friction regime at the operating point: {op.regime}")
+    attach_figure(res, "bode", fig, cols, units, op)
     res.notes.append(f"closed: ZOH plant at the ECU rate with the discrete assist law '{ctx.law.name}'; "
                      "open: assist off")
     for label, (_, ok) in loops.items():

@@ -22,9 +22,10 @@ from plant import operating_points as OP
 from plant.linear import TORQUE_CHANNEL, AssistLoop, plant_linear
 from plant.linear import assist_loop as _assist_loop
 from plant.parameters import CepsParams
+from studies.study import StudyResult, Table
 
 __all__ = ["TORQUE_CHANNEL", "AssistLoop", "OperatingPointSpec", "assist_loop", "operating_point",
-           "plant_linear", "plant_params", "response"]
+           "attach_figure", "plant_linear", "plant_params", "regime_text", "response"]
 
 
 @dataclass(frozen=True)
@@ -103,3 +104,21 @@ def response(sys: ct.StateSpace, out: str, inp: str, f: np.ndarray) -> np.ndarra
     """Complex response ``out / inp`` of ``sys`` at ``f`` [Hz] (:func:`control.frequency_response`)."""
     w = 2 * np.pi * np.asarray(f, float)
     return np.asarray(ct.frequency_response(select(sys, out, inp), w).complex).reshape(-1)
+
+
+def regime_text(spec: OperatingPointSpec) -> str:
+    """The friction regime of ``spec`` in a title: presliding at rest, or sliding at ``rate`` [rad/s]."""
+    if spec.regime == "rest":
+        return "friction presliding (at rest)"
+    return f"friction sliding (steering through centre at {spec.rate:g} rad/s)"
+
+
+def attach_figure(
+    res: StudyResult, name: str, fig: object, cols: dict[str, np.ndarray], units: dict[str, str],
+    op: OperatingPoint,
+) -> None:
+    """Lay out ``fig``; add it, its table ``cols`` [``units``] and the regime reached at ``op`` to ``res``."""
+    fig.tight_layout()
+    res.figures[name] = fig
+    res.tables[name] = Table(cols, units)
+    res.notes.append(f"friction regime at the operating point: {op.regime}")

@@ -35,9 +35,9 @@ from ceps_ctrl.linearize import select
 from ceps_ctrl.params import param
 from ceps_ctrl.units import format_si
 from studies.linear._rack_load import loaded_point
-from studies.linear.common import OperatingPointSpec, assist_loop, response
+from studies.linear.common import OperatingPointSpec, assist_loop, attach_figure, regime_text, response
 from studies.standard.column_steps import BenchFixture
-from studies.study import Metric, Study, StudyContext, StudyResult, Table
+from studies.study import Metric, Study, StudyContext, StudyResult
 
 # output -> (physical name, SI unit per N m, plot scale, plot unit per N m)
 OUTPUTS = {
@@ -103,8 +103,7 @@ def run(ctx: StudyContext) -> StudyResult:
         res.metrics[f"{out}_rise_time"] = Metric(float(info["RiseTime"]), "s", f"{name}: 10-90 % rise")
         res.metrics[f"{out}_overshoot"] = Metric(float(info["Overshoot"]), "%", f"{name}: overshoot")
     ax[-1].set_xlabel("time after the input-torque step [s]")
-    regime = ("friction presliding (at rest)" if sc.op.regime == "rest"
-              else f"friction sliding (steering through centre at {sc.op.rate:g} rad/s)")
+    regime = regime_text(sc.op)
     ax[0].set_title(
         "Unit step of input torque, linearised closed loop "
         f"(cf. paper Fig. 8, input port; law '{ctx.law.name}')\n"
@@ -113,10 +112,7 @@ def run(ctx: StudyContext) -> StudyResult:
         f"{sc.op.T_drv:g} N m, ZOH at the ECU rate",
         fontsize=9,
     )
-    fig.tight_layout()
-    res.figures["step"] = fig
-    res.tables["step"] = Table(cols, units)
-    res.notes.append(f"friction regime at the operating point: {op.regime}")
+    attach_figure(res, "step", fig, cols, units, op)
     res.notes.append(
         f"input shaft: bench fixture J_in = {sc.bench.J_in:g} kg m^2 in place of the steering wheel "
         f"(torque-driven); its mode on the torsion bar is {f_fix:.0f} Hz"
