@@ -113,37 +113,25 @@ def test_missing_table_is_named(default_tree: dict[str, Any]) -> None:
     assert problems[0].startswith("bearings.pinion:") and "missing" in problems[0]
 
 
-def test_wrong_dimension_is_named(default_tree: dict[str, Any]) -> None:
-    """A mass given for an angle is rejected, naming the key and the expected unit."""
-    problems = _problems(_tree(default_tree, **{"worm.gamma": "5 kg"}))
+@pytest.mark.parametrize(
+    ("key", "bad", "says"),
+    [
+        ("worm.gamma", "5 kg", ("dimension", "rad")),  # a mass for an angle: the expected unit
+        ("motor.L_m", "1e-4", ("no unit",)),  # a quoted number without a unit for a dimensional field
+        *[("torsion_bar.k_tb", b, ("finite",))  # NaN and infinities, bare or with a unit
+          for b in (math.nan, math.inf, -math.inf, "nan N*m/rad", "inf N*m/rad")],
+        ("worm.J_ww", "-2e-3 kg*m^2", ("out of range", "> 0")),  # a negative inertia: the allowed range
+    ],
+)
+def test_a_bad_value_is_one_line_naming_its_key(
+    default_tree: dict[str, Any], key: str, bad: Any, says: tuple[str, ...]
+) -> None:
+    """A value of the wrong dimension, without a unit, not finite or out of range is rejected in one
+    line that names the key and says what is wrong."""
+    problems = _problems(_tree(default_tree, **{key: bad}))
     assert len(problems) == 1
-    assert problems[0].startswith("worm.gamma:")
-    assert "dimension" in problems[0] and "rad" in problems[0]
-
-
-def test_string_without_unit_is_named(default_tree: dict[str, Any]) -> None:
-    """A quoted number with no unit for a dimensional field is rejected, naming the key."""
-    problems = _problems(_tree(default_tree, **{"motor.L_m": "1e-4"}))
-    assert len(problems) == 1
-    assert problems[0].startswith("motor.L_m:")
-    assert "no unit" in problems[0]
-
-
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, "nan N*m/rad", "inf N*m/rad"])
-def test_non_finite_is_named(default_tree: dict[str, Any], bad: Any) -> None:
-    """NaN and infinities (bare or with a unit) are rejected, naming the key."""
-    problems = _problems(_tree(default_tree, **{"torsion_bar.k_tb": bad}))
-    assert len(problems) == 1
-    assert problems[0].startswith("torsion_bar.k_tb:")
-    assert "finite" in problems[0]
-
-
-def test_out_of_range_is_named(default_tree: dict[str, Any]) -> None:
-    """A negative inertia is out of range; the message names the key and the allowed range."""
-    problems = _problems(_tree(default_tree, **{"worm.J_ww": "-2e-3 kg*m^2"}))
-    assert len(problems) == 1
-    assert problems[0].startswith("worm.J_ww:")
-    assert "out of range" in problems[0] and "> 0" in problems[0]
+    assert problems[0].startswith(f"{key}:")
+    assert all(word in problems[0] for word in says)
 
 
 def test_every_problem_is_reported_at_once(default_tree: dict[str, Any]) -> None:
