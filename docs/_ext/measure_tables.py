@@ -19,41 +19,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from docutils import nodes
+from parameter_tables import table
 from sphinx.util.docutils import SphinxDirective
 
 if TYPE_CHECKING:
     from sphinx.application import Sphinx
-
-
-def _cell(text: str, literal: bool) -> nodes.entry:
-    para = nodes.paragraph()
-    para += nodes.literal(text, text) if literal and text else nodes.Text(text)
-    return nodes.entry("", para)
-
-
-def table(
-    columns: tuple[tuple[str, int], ...], body: list[tuple[str, ...]], literal: set[int]
-) -> nodes.table:
-    """A docutils table of ``body`` rows under ``columns`` (title, relative width)."""
-    out = nodes.table(classes=["parameter-table"])
-    group = nodes.tgroup(cols=len(columns))
-    out += group
-    for _, width in columns:
-        group += nodes.colspec(colwidth=width)
-    head = nodes.thead()
-    row = nodes.row()
-    for title, _ in columns:
-        row += _cell(title, False)
-    head += row
-    group += head
-    tbody = nodes.tbody()
-    for r in body:
-        row = nodes.row()
-        for i, text in enumerate(r):
-            row += _cell(text, i in literal)
-        tbody += row
-    group += tbody
-    return out
 
 
 class MetricTable(SphinxDirective):

@@ -64,26 +64,30 @@ def _cell(text: str, literal: bool) -> nodes.entry:
     return nodes.entry("", para)
 
 
-def _table(body_rows: list[tuple[str, ...]]) -> nodes.table:
-    table = nodes.table(classes=["parameter-table"])
-    group = nodes.tgroup(cols=len(COLUMNS))
-    table += group
-    for _, width in COLUMNS:
+def table(
+    columns: tuple[tuple[str, int], ...], body: list[tuple[str, ...]], literal: set[int]
+) -> nodes.table:
+    """A docutils table of ``body`` rows under ``columns`` (title, relative width); the columns
+    numbered in ``literal`` set as code (the parameter and the measure tables alike)."""
+    out = nodes.table(classes=["parameter-table"])
+    group = nodes.tgroup(cols=len(columns))
+    out += group
+    for _, width in columns:
         group += nodes.colspec(colwidth=width)
     head = nodes.thead()
     row = nodes.row()
-    for title, _ in COLUMNS:
+    for title, _ in columns:
         row += _cell(title, False)
     head += row
     group += head
-    body = nodes.tbody()
-    for r in body_rows:
+    tbody = nodes.tbody()
+    for r in body:
         row = nodes.row()
         for i, text in enumerate(r):
-            row += _cell(text, i in (0, 2))
-        body += row
-    group += body
-    return table
+            row += _cell(text, i in literal)
+        tbody += row
+    group += tbody
+    return out
 
 
 def field_lines(cls: type) -> list[str]:
@@ -123,7 +127,7 @@ class ParameterTable(SphinxDirective):
         out: list[nodes.Node] = []
         for group, body_rows in rows(_load(self.arguments[0])):
             out.append(nodes.rubric(text=f"[{group}]"))
-            out.append(_table(body_rows))
+            out.append(table(COLUMNS, body_rows, {0, 2}))
         return out
 
 
