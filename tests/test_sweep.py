@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sweep_spec import write_spec
 
 from ceps_ctrl.errors import CepsError, ParameterError
 from studies.sweep import run_sweep
@@ -186,28 +187,13 @@ def test_without_dask_the_message_says_how_to_install_it(tmp_path, monkeypatch) 
 
 # --- the spec -------------------------------------------------------------------------------------
 
-SPEC = """
-label = "worm"
-[design]
-kind = "{kind}"
-{design}
-[parameters]
-"worm.mesh.friction.mu_c" = {{ range = [0.03, 0.06]{levels} }}
-"yoke.preload" = {{ range = ["500 N", "1.1 kN"]{levels}, scale = "log" }}
-[evaluate]
-studies = ["worm-efficiency"]
-metrics = ["worm-efficiency.eta_fwd_max_load", "worm-efficiency.eta_fwd_closed_form"]
-[evaluate.set]
-"worm-efficiency.loads" = [10.0]
-[output]
-folder = "{out}"
-"""
+METRICS = '"worm-efficiency.eta_fwd_max_load", "worm-efficiency.eta_fwd_closed_form"'
+EVALUATE_SET = """[evaluate.set]
+"worm-efficiency.loads" = [10.0]"""
 
 
 def _spec(tmp_path: Path, kind: str = "lhs", design: str = "points = 8\nseed = 3", levels: str = "") -> Path:
-    path = tmp_path / "spec.toml"
-    path.write_text(SPEC.format(kind=kind, design=design, levels=levels, out=tmp_path / "out"))
-    return path
+    return write_spec(tmp_path, "worm", METRICS, EVALUATE_SET, kind, design, levels)
 
 
 def test_latin_hypercube_has_one_point_per_stratum_in_each_dimension(tmp_path) -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sweep_spec import write_spec
 
 from ceps_ctrl.errors import CepsError, ParameterError
 from studies.cli import main
@@ -22,28 +23,11 @@ from studies.sweep import store as ST
 from studies.sweep.spec import load_spec
 
 GIB = 2**30
-SPEC = """
-label = "bounds"
-[design]
-kind = "{kind}"
-{design}
-[parameters]
-"worm.mesh.friction.mu_c" = {{ range = [0.03, 0.06]{levels} }}
-"yoke.preload" = {{ range = ["500 N", "1.1 kN"]{levels}, scale = "log" }}
-[evaluate]
-studies = ["worm-efficiency"]
-metrics = [{metrics}]
-[output]
-folder = "{out}"
-"""
 METRICS = '"worm-efficiency.eta_fwd_max_load"'
 
 
 def _spec(tmp_path: Path, kind="lhs", design="points = 8\nseed = 3", levels="", metrics=METRICS) -> Path:
-    path = tmp_path / "spec.toml"
-    text = SPEC.format(kind=kind, design=design, levels=levels, out=tmp_path / "out", metrics=metrics)
-    path.write_text(text)
-    return path
+    return write_spec(tmp_path, "bounds", metrics, "", kind, design, levels)
 
 
 def _errors(capsys) -> list[str]:
