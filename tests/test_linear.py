@@ -269,17 +269,9 @@ def test_python_control_functions_on_results(plant, ctrl, points):
     # (plant x+ = Ad x + Bd u, sensors m = C_s x, controller xc+ = Ac xc + Bc m, i_tgt = Cc xc + Dc m):
     # [x; xc]+ = [[Ad + B_i Dc C_s, B_i Cc], [Bc C_s, Ac]] [x; xc] + [B_T; 0] T_drv
     cm = ctrl.model
-    m = ceps_model("torque")
-    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(plant))).ravel())
-    m0 = np.array([float(y[SENSOR_SOURCES[n][0]]) for n in cm.input_names])
-    K = linearize_discrete(cm, op.xc_vec(cm), m0, ctrl.pc)
-    Gd = zoh(linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(plant), name="plant"), cm.Ts)
-    Ad, Bd, Cd = (np.asarray(M) for M in (Gd.A, Gd.B, Gd.C))
+    Gd, K, Ad, Bd, Cd, C_s, Ac, Bc, Cc, Dc = _sampled_blocks(plant, ctrl, op)
     outs, ins = list(Gd.output_labels), list(Gd.input_labels)
-    C_s = np.vstack([Cd[outs.index(SENSOR_SOURCES[n][0])] for n in cm.input_names])
     B_i, B_T = Bd[:, [ins.index("i_tgt")]], Bd[:, [ins.index("T_drv")]]
-    ki = list(K.output_labels).index("i_tgt")
-    Ac, Bc, Cc, Dc = np.asarray(K.A), np.asarray(K.B), np.asarray(K.C)[[ki]], np.asarray(K.D)[[ki]]
     A = np.block([[Ad + B_i @ Dc @ C_s, B_i @ Cc], [Bc @ C_s, Ac]])
     B = np.vstack([B_T, np.zeros((Ac.shape[0], 1))])
     C = np.hstack([Cd[[outs.index("T_tb")]], np.zeros((1, Ac.shape[0]))])
@@ -342,6 +334,27 @@ def test_gain_margin_of_a_high_order_loop_against_its_closed_form():
     assert la.w_gm == pytest.approx(w180 / dt, rel=1e-9)
 
 
+def _sampled_blocks(plant, ctrl, op) -> tuple:
+    """The pieces of the sampled interconnection at ``op``, written out by hand.
+
+    ``(Gd, K, Ad, Bd, Cd, C_s, Ac, Bc, Cc, Dc)``: the plant's ZOH ``Gd`` at the law's period and
+    its matrices, the rows ``C_s`` of ``Cd`` the law's sensors read, the law ``K`` linearised at
+    the sensor values of ``op`` and its matrices with the ``i_tgt`` rows ``Cc``, ``Dc`` (2-D).
+    """
+    cm = ctrl.model
+    m = ceps_model("torque")
+    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(plant))).ravel())
+    m0 = np.array([float(y[SENSOR_SOURCES[n][0]]) for n in cm.input_names])
+    K = linearize_discrete(cm, op.xc_vec(cm), m0, ctrl.pc)
+    Gd = zoh(linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(plant), name="plant"), cm.Ts)
+    Ad, Bd, Cd = (np.asarray(M) for M in (Gd.A, Gd.B, Gd.C))
+    outs = list(Gd.output_labels)
+    C_s = np.vstack([Cd[outs.index(SENSOR_SOURCES[n][0])] for n in cm.input_names])
+    ki = list(K.output_labels).index("i_tgt")
+    Ac, Bc, Cc, Dc = np.asarray(K.A), np.asarray(K.B), np.asarray(K.C)[[ki]], np.asarray(K.D)[[ki]]
+    return Gd, K, Ad, Bd, Cd, C_s, Ac, Bc, Cc, Dc
+
+
 def _deadband(law) -> float:
     """The torque up to which the map gives no assist at 0 km/h [N m] (its table's zero run)."""
     b = law.params.boost
@@ -391,17 +404,9 @@ def test_loop_broken_at_the_current_command_is_the_hand_block_loop(plant, ctrl, 
 
     op = points["sliding_cl"]
     cm = ctrl.model
-    m = ceps_model("torque")
-    y = m.named("output", np.array(m.h(op.x_vec(m), op.u_vec(m), m.pvec(plant))).ravel())
-    m0 = np.array([float(y[SENSOR_SOURCES[n][0]]) for n in cm.input_names])
-    K = linearize_discrete(cm, op.xc_vec(cm), m0, ctrl.pc)
-    Gd = zoh(linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(plant), name="plant"), cm.Ts)
-    Ad, Bd, Cd = (np.asarray(M) for M in (Gd.A, Gd.B, Gd.C))
-    outs, ins = list(Gd.output_labels), list(Gd.input_labels)
-    C_s = np.vstack([Cd[outs.index(SENSOR_SOURCES[n][0])] for n in cm.input_names])
-    B_i = Bd[:, ins.index("i_tgt")]
-    ki = list(K.output_labels).index("i_tgt")
-    Ac, Bc, Cc, Dc = np.asarray(K.A), np.asarray(K.B), np.asarray(K.C)[ki], np.asarray(K.D)[ki]
+    Gd, K, Ad, Bd, _, C_s, Ac, Bc, Cc, Dc = _sampled_blocks(plant, ctrl, op)
+    B_i = Bd[:, list(Gd.input_labels).index("i_tgt")]
+    Cc, Dc = Cc[0], Dc[0]  # the law's one command row as vectors: K(z) a row of sensor gains
     sensors = {n: SENSOR_SOURCES[n][0] for n in cm.input_names}
     Gm = zoh(drop_conserved(plant_linear(plant, op, "torque")), cm.Ts)
     opened = sampled_loop(Gm, K, sensors, open_at="i_tgt")
