@@ -36,10 +36,16 @@ def _errors(capsys) -> list[str]:
     return [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error:")]
 
 
-def test_a_run_shorter_than_one_ecu_sample_is_refused(tmp_path, capsys, no_simulation):
-    path = _scenario(tmp_path, 'duration = "10 s"', 'duration = "0.4 ms"')
+def _refused(tmp_path: Path, capsys, old: str, new: str) -> tuple[Path, list[str]]:
+    """The scenario with ``old`` replaced by ``new``, simulated: exit status 2; its path and error lines."""
+    path = _scenario(tmp_path, old, new)
     assert main(["simulate", str(path), "--out", str(tmp_path / "o")]) == 2
-    assert _errors(capsys) == [
+    return path, _errors(capsys)
+
+
+def test_a_run_shorter_than_one_ecu_sample_is_refused(tmp_path, capsys, no_simulation):
+    path, errors = _refused(tmp_path, capsys, 'duration = "10 s"', 'duration = "0.4 ms"')
+    assert errors == [
         f"error: {path}: duration: 400 us is shorter than one ECU sample (1 ms): the run would hold the "
         "t = 0 row alone; allowed duration >= 1 ms"
     ]
@@ -48,19 +54,17 @@ def test_a_run_shorter_than_one_ecu_sample_is_refused(tmp_path, capsys, no_simul
 
 def test_a_decimation_that_keeps_one_row_is_refused(tmp_path, capsys, no_simulation):
     """10 s at the 1 kHz ECU rate are 10 000 samples: every 1e8-th keeps only t = 0."""
-    path = _scenario(tmp_path, "decimate = 1 ", "decimate = 100000000 ")
-    assert main(["simulate", str(path), "--out", str(tmp_path / "o")]) == 2
-    assert _errors(capsys) == [
+    path, errors = _refused(tmp_path, capsys, "decimate = 1 ", "decimate = 100000000 ")
+    assert errors == [
         f"error: {path}: output.decimate: 100000000 is more than the run's 10000 ECU samples: the series "
         "would keep the t = 0 row alone; allowed decimate <= 10000"
     ]
 
 
 def test_a_tolerance_below_round_off_is_refused_before_the_run(tmp_path, capsys, no_simulation):
-    path = _scenario(tmp_path, "rtol = 1e-3", "rtol = 1e-16")
-    assert main(["simulate", str(path), "--out", str(tmp_path / "o")]) == 2
+    path, errors = _refused(tmp_path, capsys, "rtol = 1e-3", "rtol = 1e-16")
     assert MIN_RTOL == pytest.approx(100 * 2.220446049250313e-16)
-    assert _errors(capsys) == [
+    assert errors == [
         f"error: {path}: integration.rtol: 1e-16 is below what the integrator can reach in double precision: "
         "under 2.2e-14 (100 machine epsilons) its error estimate is round-off and the step shrinks until the "
         "run fails; allowed rtol >= 2.2e-14"
