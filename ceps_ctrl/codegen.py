@@ -43,7 +43,6 @@ COMPILER_FLAGS = ("-O2", "-fno-semantic-interposition", "-fPIC", "-shared", "-Wl
 _DIGEST = re.compile(r"[0-9a-f]{64}")
 # how libraries are put together here (the QP status wrappers linked in) enters the cache key
 _REVISION = "qp-status-wrappers"
-_READ_BLOCK = 1 << 20  # bytes hashed per read
 
 
 def _where(path: Path) -> str:
@@ -97,12 +96,9 @@ def _key(functions: list[ca.Function], extra: str = "") -> str:
 
 
 def sha256_of(path: Path) -> str:
-    """SHA-256 of a file's bytes (hex)."""
-    h = hashlib.sha256()
+    """SHA-256 of a file's bytes (hex), read in blocks by :func:`hashlib.file_digest`."""
     with open(path, "rb") as fh:
-        while block := fh.read(_READ_BLOCK):
-            h.update(block)
-    return h.hexdigest()
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 def _verified(folder: Path, stem: str) -> Path | None:

@@ -296,7 +296,6 @@ def write_files(
 OWNERSHIP = ".ceps-ctrl-files.json"
 OWNERSHIP_FORMAT = 1
 LIST_AT_MOST = 10  # files named in a refusal at most
-_HASH_BLOCK = 1 << 20  # bytes read at a time when an existing file's SHA-256 is checked
 
 
 def _owned_entries(folder: Path) -> dict[str, list[dict[str, Any]]]:
@@ -322,11 +321,9 @@ def _owned_entries(folder: Path) -> dict[str, list[dict[str, Any]]]:
 
 
 def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
+    """SHA-256 of a file's bytes (hex), read in blocks by :func:`hashlib.file_digest`."""
     with open(path, "rb") as fh:
-        while block := fh.read(_HASH_BLOCK):
-            h.update(block)
-    return h.hexdigest()
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 def _matching(path: Path, entries: list[dict[str, Any]]) -> dict[str, Any] | None:
