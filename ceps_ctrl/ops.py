@@ -49,31 +49,27 @@ tanh = _unary("tanh", "``tanh(x)``.")
 floor = _unary("floor", "``floor(x)``.")
 
 
-def atan2(y: Any, x: Any) -> Any:
-    """``atan2(y, x)`` [rad]."""
-    if _sym(y, x):
-        return ca.atan2(y, x)
-    if isinstance(y, np.ndarray) or isinstance(x, np.ndarray):
-        return np.arctan2(y, x)
-    return math.atan2(y, x)
+def _binary(
+    name: str, ca_fn: Callable[[Any, Any], Any], np_fn: Callable[[Any, Any], Any],
+    py_fn: Callable[[Any, Any], Any], doc: str,
+) -> Callable[[Any, Any], Any]:
+    """``name(a, b)``: CasADi when an argument is symbolic, numpy when one is an array, else ``py_fn``."""
+
+    def fn(a: Any, b: Any) -> Any:
+        if _sym(a, b):
+            return ca_fn(a, b)
+        if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            return np_fn(a, b)
+        return py_fn(a, b)
+
+    fn.__name__ = fn.__qualname__ = name
+    fn.__doc__ = doc
+    return fn
 
 
-def fmin(a: Any, b: Any) -> Any:
-    """``min(a, b)``."""
-    if _sym(a, b):
-        return ca.fmin(a, b)
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.fmin(a, b)
-    return min(a, b)
-
-
-def fmax(a: Any, b: Any) -> Any:
-    """``max(a, b)``."""
-    if _sym(a, b):
-        return ca.fmax(a, b)
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.fmax(a, b)
-    return max(a, b)
+atan2 = _binary("atan2", ca.atan2, np.arctan2, math.atan2, "``atan2(y, x)`` [rad].")
+fmin = _binary("fmin", ca.fmin, np.fmin, min, "``min(a, b)``.")
+fmax = _binary("fmax", ca.fmax, np.fmax, max, "``max(a, b)``.")
 
 
 def if_else(cond: Any, a: Any, b: Any) -> Any:
