@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -244,6 +245,12 @@ def release(p: Any, law: Any, chk: ReturnCheck, v: float, T_hold: float, spring:
     return Release(th0, os, half, float(th[-1]), bool(stuck))
 
 
+@lru_cache(maxsize=256)
+def _reference(p: Any, map_law: Any, chk: ReturnCheck, v: float, T_hold: float, spring: bool) -> Release:
+    """:func:`release` of the map: the same for every law designed on one parameter set."""
+    return release(p, map_law, chk, v, T_hold, spring)
+
+
 def column_stiffness(p: Any, v: float) -> float:
     """The vehicle's rack stiffness at speed ``v`` [m/s] seen at the column, ``k_rack G^2``
     [N m/rad], ``G`` [m/rad] the rack travel per column angle of the design model."""
@@ -293,7 +300,7 @@ def design(
         cases = [(float(T), False) for T in chk.T_hold] + (
             [(float(T), True) for T in chk.T_hold] if v == 0 else []
         )
-        refs = [release(p, map_law, chk, v, T, spring) for T, spring in cases]
+        refs = [_reference(p, map_law, chk, v, T, spring) for T, spring in cases]
         law_now = make(table())
         own = [release(p, law_now, chk, v, T, spring) for T, spring in cases]
         targets = [max((1.0 - chk.reserve) * r.overshoot, chk.os_none) for r in refs]

@@ -39,7 +39,7 @@ from controllers.active_damping import ReturnCheck
 from controllers.base import AssistLaw
 from plant import operating_points
 from plant.linear import assist_loop
-from plant.lumped_column import ColumnFriction, FrictionData
+from plant.lumped_column import ColumnFriction, FrictionData, loss_coefficients
 from plant.parameters import CepsParams
 
 
@@ -308,16 +308,23 @@ def gain(value: float, unit: str, source: str) -> dict[str, Any]:
 
 
 def friction_gains(f: ColumnFriction) -> dict[str, Any]:
-    """Report entries of the lumped column friction fitted to the design model."""
+    """Report entries of the lumped column friction: the Stribeck curve fitted to the design model,
+    the worm's lossy gear derived from its mesh (:mod:`plant.lumped_column`)."""
     src = "fit to the design model's sliding friction (plant.lumped_column.fit)"
-    return {
+    g = f.gear
+    eff = "the worm mesh's efficiencies (plant.lumped_column.worm_efficiencies)"
+    entries = {
         "T_c": gain(f.T_c, "N*m", src),
         "T_s": gain(f.T_s, "N*m", src),
         "omega_s": gain(f.omega_s, "rad/s", src),
         "b": gain(f.b, "N*m*s/rad", src),
-        "k_L": gain(f.k_L, "1", src + ", loaded points"),
-        "T_a0": gain(f.T_a0, "N*m", src + ", loaded points"),
     }
+    for tag, mu in (("", g.mu_c), ("_rest", g.mu_ba)):
+        c_f, c_b = loss_coefficients(mu, g)
+        entries[f"c_f{tag}"] = gain(c_f, "1", f"1 - eta_f of {eff} at mu = {mu:g}")
+        entries[f"c_b{tag}"] = gain(c_b, "1", f"1 / eta_b - 1 of {eff} at mu = {mu:g}")
+    entries["T_pre"] = gain(g.mu_c * g.lever * g.N_pre, "N*m", "the mesh preload's loss mu_c K N_pre")
+    return entries
 
 
 def friction_data(d: FrictionData) -> dict[str, Any]:
@@ -349,31 +356,7 @@ def hunting(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> dict[str, Any]:
     Returns the median swing [rad] of the last window of each phase, its ratio
     to the window before [1], and ``sustained`` (docstring of :class:`HuntingCheck`).
     """
-    from ceps_ctrl.closed_loop import SimOptions, cached_loop
-    from plant.ceps import design_model, state_scales
-    from plant.sensors import channels
-
-    m = design_model(chk.model, "torque", "lag")
-    pp = P.replace(p, **{"rack_port.k_ld": chk.k_ld})
-    cl = cached_loop(m, law.model, channels(pp), SimOptions(rtol=1e-4))
-    rise = lambda t, T: T * 0.5 * (1 - np.cos(np.pi * np.clip(t / chk.t_rise, 0.0, 1.0)))  # noqa: E731
-
-    def T_drv(t: np.ndarray) -> np.ndarray:
-        return np.where(
-            t < chk.t_release,
-            rise(t, chk.T_hold),
-            np.where(t < chk.t_hold, 0.0, rise(t - chk.t_hold, chk.T_small)),
-        )
-
-    ts = cl.run(
-        chk.duration,
-        lambda t: {"T_drv": T_drv(t), "F_ld": 0 * t, "v_veh": 0 * t},
-        m.pvec(pp),
-        law.pc,
-        xc0=law.xc0(),
-        x_scale=m.vector("state", state_scales(pp, m)),
-        label=f"hunting check {law.name}",
-    )
+    ts = hunting_run(p, law, chk)
     t, th, om = ts.t, ts["theta_sw"], ts["omega_sw"]
     out: dict[str, Any] = {}
     sustained = False
@@ -383,6 +366,49 @@ def hunting(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> dict[str, Any]:
         sustained = sustained or o.sustained
     out["sustained"] = bool(sustained)
     return out
+
+
+def hunting_run(p: CepsParams, law: AssistLaw, chk: HuntingCheck) -> Any:
+    """The :class:`HuntingCheck`'s run on its design model with ``law`` in the loop: its time series
+    (plant outputs and the law's, ``ctrl.<name>``)."""
+    rise = lambda t, T: T * 0.5 * (1 - np.cos(np.pi * np.clip(t / chk.t_rise, 0.0, 1.0)))  # noqa: E731
+
+    def T_drv(t: np.ndarray) -> np.ndarray:
+        return np.where(
+            t < chk.t_release,
+            rise(t, chk.T_hold),
+            np.where(t < chk.t_hold, 0.0, rise(t - chk.t_hold, chk.T_small)),
+        )
+
+    return design_model_run(p, law, chk, T_drv, chk.duration, f"hunting check {law.name}")
+
+
+def design_model_run(
+    p: CepsParams,
+    law: AssistLaw,
+    chk: HuntingCheck,
+    T_drv: Callable[[np.ndarray], np.ndarray],
+    duration: float,
+    label: str,
+) -> Any:
+    """``law`` on the hunting check's design model and rack spring, driven by the driver torque
+    ``T_drv(t)`` [N m] for ``duration`` [s]: its time series."""
+    from ceps_ctrl.closed_loop import SimOptions, cached_loop
+    from plant.ceps import design_model, state_scales
+    from plant.sensors import channels
+
+    m = design_model(chk.model, "torque", "lag")
+    pp = P.replace(p, **{"rack_port.k_ld": chk.k_ld})
+    cl = cached_loop(m, law.model, channels(pp), SimOptions(rtol=1e-4))
+    return cl.run(
+        duration,
+        lambda t: {"T_drv": T_drv(t), "F_ld": 0 * t, "v_veh": 0 * t},
+        m.pvec(pp),
+        law.pc,
+        xc0=law.xc0(),
+        x_scale=m.vector("state", state_scales(pp, m)),
+        label=label,
+    )
 
 
 def smoothest_needed(

@@ -1,14 +1,20 @@
-"""Static friction feedforward: Coulomb, Stribeck, viscous and load-dependent friction of the column path.
+"""Static friction feedforward: Coulomb, Stribeck, viscous friction and the worm's power-flow-dependent loss.
 
 The law compensates a fraction of the lumped column friction's static curve
-(:mod:`plant.lumped_column`, fitted to the design model) from the estimated column speed
+(:mod:`plant.lumped_column`: fitted to the design model, the worm a lossy gear) from the column speed
 ``w = omega_m / n_w`` (the map's filtered motor speed), the sign smoothed as ``tanh(w / w_0)``
 so that speed noise at standstill does not make it chatter::
 
-    T_fc = kappa (tanh(w / w_0) (g(w) + L(T_boost)) + b w)
-    T_column = T_boost + T_damp + T_ic + T_td + T_fc                    (production compensators)
+    s    = tanh(w / w_0)
+    T_fc = kappa (s (g(w) + L(T_a, w, s)) + b w)
+    T_column + T_fc,   T_column = T_boost + T_damp + T_ic + T_td         (production compensators)
 
-with ``L`` the load part, its clip smooth of width ``w_0 T_c``.
+with ``L`` the worm's lossy-gear load part (:func:`plant.lumped_column.gear_loss`): the loss of the
+torque ``T_a`` the worm transmits, with the forward coefficient while the motor drives the column
+(``T_a w > 0``) and the backward one while the column back-drives the motor, the power flow's sign
+and the clip smooth of width ``w_0 T_c``. ``T_a`` is the motor's whole torque, the compensation's
+own included (:func:`plant.lumped_column.transmitted_torque`, ``T_a = T_column + kappa (s g + b w) +
+kappa s L(T_a)``, limited to the map's ``T_max``).
 
 **Design** (:func:`design`): the friction fit on the design model; the sign's smoothing speed
 ``w_0`` is the smallest candidate (not below ``noise_factor`` times the column-speed noise of the
@@ -26,8 +32,9 @@ from typing import Any
 from ceps_ctrl import ops
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, param
+from ceps_ctrl.smooth import sat
+from controllers import active_damping, production
 from controllers import design as bench_design
-from controllers import production
 from controllers import standard_map as SM
 from controllers.base import AssistLaw, LawSpec, Tuning
 from controllers.production import Compensators, production_terms
@@ -81,16 +88,18 @@ def update(xc: Vars, m: Vars, p: StaticFFParams) -> tuple[dict, dict]:
     t = production_terms(xc, m, p.map, p.compensators)
     f, c = p.friction, p.compensation
     w = t.map.omega_m / p.map.n_w
-    T_fc = c.kappa * lumped_column.steady_torque(
-        w, t.map.T_boost, f, c.omega_0 * f.T_c, ops.tanh(w / c.omega_0)
-    )
+    s, eps = ops.tanh(w / c.omega_0), c.omega_0 * f.T_c
+    T_rest = t.T_column + c.kappa * (s * lumped_column.stribeck(w, f) + f.b * w)
+    T_a = sat(lumped_column.transmitted_torque(T_rest, s, w, c.kappa, f.gear, eps), -p.map.T_max, p.map.T_max)
+    T_fc = c.kappa * lumped_column.steady_torque(w, T_a, f, eps, s)
     out = {**SM.command(t.T_column + T_fc, p.map), **production.term_outputs(t), "T_fc": T_fc}
-    return t.nxt, out
+    out, sent = SM.slewed(out, xc, p.map)
+    return {**t.nxt, **sent}, out
 
 
 def static_ff(params: StaticFFParams) -> DiscreteModel:
     return SM.map_law_model(
-        "static_ff", production.STATES, OUTPUTS, StaticFFParams, update, params.map, params
+        "static_ff", production.STATES + SM.SLEW, OUTPUTS, StaticFFParams, update, params.map, params
     )
 
 
@@ -147,12 +156,14 @@ def design(
         "smoothing": "sign smoothing speed omega_0 [rad/s]", "smoothing_tried": smooth_tried,
         "tunings_tried": tried, "margins": s,
     }  # fmt: skip
-    return bench_design.Design(the_law, the_law.params, report)
+    kappa = the_law.params.compensation.kappa
+    undamped = bench_design.Design(the_law, the_law.params, report)
+    return active_damping.damped(p, bench, undamped, kappa * friction.T_c)
 
 
 SPEC = LawSpec(
     name="static",
-    title="static Coulomb, Stribeck, viscous and load-dependent friction feedforward",
+    title="static Coulomb, Stribeck, viscous and power-flow-dependent worm friction feedforward",
     param_cls=StaticFFParams,
     build=static_ff,
     design=design,

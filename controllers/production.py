@@ -133,12 +133,15 @@ def term_outputs(t: ProductionTerms) -> dict[str, Any]:
 def update(xc: Vars, m: Vars, p: ProductionParams) -> tuple[dict, dict]:
     """One ECU step (module docstring)."""
     t = production_terms(xc, m, p.map, p.compensators)
-    return t.nxt, {**SM.command(t.T_column, p.map), **term_outputs(t)}
+    out, sent = SM.slewed({**SM.command(t.T_column, p.map), **term_outputs(t)}, xc, p.map)
+    return {**t.nxt, **sent}, out
 
 
 def production(params: ProductionParams) -> DiscreteModel:
     """The map with production compensators as a DiscreteModel."""
-    return SM.map_law_model("production", STATES, OUTPUTS, ProductionParams, update, params.map, params)
+    return SM.map_law_model(
+        "production", STATES + SM.SLEW, OUTPUTS, ProductionParams, update, params.map, params
+    )
 
 
 def compensators(p: Any, d: bench_design.ProductionDesign, fraction: float, K_td: float) -> Compensators:
