@@ -44,7 +44,7 @@ from ceps_ctrl.model import Model
 from ceps_ctrl.params import param
 from plant.ceps import state_scales
 from studies.standard._rigsim import RigIntegration, RigRun, simulate_rig
-from studies.study import Metric
+from studies.study import Metric, Table
 
 
 @dataclass(frozen=True)
@@ -254,12 +254,15 @@ def case_metrics(
     return metrics
 
 
-def updown_table(cols: dict[str, np.ndarray], units: dict[str, str], name: str, r: UpDown,
-                 out: str, unit: str) -> None:
-    """Add the case's time grid and both responses to the table columns."""
-    cols[f"{name}_t"], units[f"{name}_t"] = r.t, "s"
-    cols[f"{name}_up"], units[f"{name}_up"] = r.up.y[out], unit
-    cols[f"{name}_down"], units[f"{name}_down"] = r.down.y[out], unit
+def updown_table(name: str, r: UpDown, out: str, unit: str) -> Table:
+    """The case's table: its time grid ``NAME_t`` [s] and the response ``out`` [``unit``] up and down."""
+    return Table({f"{name}_t": r.t, f"{name}_up": r.up.y[out], f"{name}_down": r.down.y[out]},
+                 {f"{name}_t": "s", f"{name}_up": unit, f"{name}_down": unit})
+
+
+def updown_text(metrics: dict[str, Metric], name: str) -> str:
+    """``up: ...; down: ...``: the step metrics of case ``name`` both ways (:func:`direction_text`)."""
+    return f"up: {direction_text(metrics, name, 'up')}; down: {direction_text(metrics, name, 'down')}"
 
 
 @dataclass(frozen=True)

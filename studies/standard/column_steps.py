@@ -66,12 +66,12 @@ from studies.standard._steps import (
     UpDown,
     case_metric_names,
     case_metrics,
-    direction_text,
     plot_updown,
     simulate_up_down,
     updown_table,
+    updown_text,
 )
-from studies.study import Metric, Study, StudyContext, StudyResult, Table
+from studies.study import Metric, Study, StudyContext, StudyResult
 
 # ---------------------------------------------------------------- the power column
 
@@ -212,18 +212,17 @@ def run(ctx: StudyContext) -> StudyResult:
     metrics = evaluate(plant, sc, runs)
     f_fix, z_fix = fixture_mode(plant, sc.bench.J_in)
     fig, axes = plt.subplots(len(CASE_NAMES), 1, figsize=(8.5, 3.4 * len(CASE_NAMES)))
-    cols: dict[str, np.ndarray] = {}
-    units: dict[str, str] = {}
+    tables = {}
     for ax, n in zip(axes, CASE_NAMES, strict=True):
         c = getattr(sc, n)
         out = load_output(c)
         step = f"{c.step:g} N m" + (" motor torque k_t i_tgt" if c.drive == "motor" else "")
         title = (f"{PORT_NAMES[c.drive]} -> {PORT_NAMES[c.load]} spring ({c.k_load:g} N m/rad), step {step}\n"
-                 f"up: {direction_text(metrics, n, 'up')}; down: {direction_text(metrics, n, 'down')}")
+                 + updown_text(metrics, n))
         up, down = bands(plant, c)
         plot_updown(ax, runs[n], out, ideal_ratio(plant, c) * c.step, 1.0,
                     f"{PORT_NAMES[c.load]} spring torque [N m]", title, up, down)
-        updown_table(cols, units, n, runs[n], out, "N*m")
+        tables[n] = updown_table(n, runs[n], out, "N*m")
     fig.suptitle(
         "Paper Fig. 8: power column torque steps (up, then down) into a spring load\n"
         f"bench input shaft J_in = {sc.bench.J_in:g} kg m^2, torque-driven (fixture mode {f_fix:.0f} Hz, "
@@ -240,8 +239,6 @@ def run(ctx: StudyContext) -> StudyResult:
         "(eta_fwd) while the released spring back-drives it on the step down (eta_back); see "
         "overshoot_difference",
     ]
-    tables = {n: Table({k: v for k, v in cols.items() if k.startswith(n + "_")},
-                       {k: v for k, v in units.items() if k.startswith(n + "_")}) for n in CASE_NAMES}
     return StudyResult(figures={"column_steps": fig}, tables=tables, metrics=metrics, notes=notes)
 
 

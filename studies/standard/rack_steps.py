@@ -38,12 +38,12 @@ from studies.standard._steps import (
     UpDown,
     case_metric_names,
     case_metrics,
-    direction_text,
     plot_updown,
     simulate_up_down,
     updown_table,
+    updown_text,
 )
-from studies.study import Metric, Study, StudyContext, StudyResult, Table
+from studies.study import Metric, Study, StudyContext, StudyResult
 
 
 @dataclass(frozen=True)
@@ -164,12 +164,9 @@ def run(ctx: StudyContext) -> StudyResult:
         scale = 1e-3 if unit == "N" else 1.0
         title = (f"pinion torque step {c.step:g} N m -> rack spring ({c.k_load:g} N/m)" if n == "pinion"
                  else f"rack force step {c.step:g} N -> pinion spring ({c.k_load:g} N m/rad)")
-        title += f"\nup: {direction_text(metrics, n, 'up')}; down: {direction_text(metrics, n, 'down')}"
+        title += f"\n{updown_text(metrics, n)}"
         plot_updown(ax, runs[n], out, ideal(plant, n, c), scale, ylabel, title, band(plant, n, c))
-        cols: dict[str, np.ndarray] = {}
-        units: dict[str, str] = {}
-        updown_table(cols, units, n, runs[n], out, unit)
-        tables[n] = Table(cols, units)
+        tables[n] = updown_table(n, runs[n], out, unit)
     fig.suptitle("Paper Fig. 11: rack and pinion step responses from its two ports (up, then down)\n"
                  "OS overshoot, ring: frequency of the first half cycle, zeta from the half-cycle log "
                  "decrement (friction-arrested: does not apply)", fontsize=10)
