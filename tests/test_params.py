@@ -7,6 +7,7 @@ import functools
 import json
 import math
 import tomllib
+from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +42,10 @@ def _tree(default_tree: dict[str, Any], **changes: Any) -> dict[str, Any]:
     return tree
 
 
-def _problems(tree: dict[str, Any]) -> list[str]:
-    """The problem lines that loading ``tree`` reports (fails if it loads)."""
+def _problems(tree: dict[str, Any], cls: type = CepsParams) -> list[str]:
+    """The problem lines that loading ``tree`` as ``cls`` reports (fails if it loads)."""
     with pytest.raises(ParameterError) as info:
-        P.load(CepsParams, tree)
+        P.load(cls, tree)
     return info.value.problems
 
 
@@ -74,10 +75,7 @@ def test_default_set_loads_with_expected_si_values() -> None:
 def test_units_convert_to_si(default_tree: dict[str, Any], key: str, text: str, si: float) -> None:
     """A value written with a unit is converted to the field's SI unit."""
     p = P.load(CepsParams, _tree(default_tree, **{key: text}))
-    obj: Any = p
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    assert obj == pytest.approx(si, rel=1e-12)
+    assert attrgetter(key)(p) == pytest.approx(si, rel=1e-12)
 
 
 def test_bare_number_is_si(default_tree: dict[str, Any]) -> None:
@@ -115,37 +113,25 @@ def test_missing_table_is_named(default_tree: dict[str, Any]) -> None:
     assert problems[0].startswith("bearings.pinion:") and "missing" in problems[0]
 
 
-def test_wrong_dimension_is_named(default_tree: dict[str, Any]) -> None:
-    """A mass given for an angle is rejected, naming the key and the expected unit."""
-    problems = _problems(_tree(default_tree, **{"worm.gamma": "5 kg"}))
+@pytest.mark.parametrize(
+    ("key", "bad", "says"),
+    [
+        ("worm.gamma", "5 kg", ("dimension", "rad")),  # a mass for an angle: the expected unit
+        ("motor.L_m", "1e-4", ("no unit",)),  # a quoted number without a unit for a dimensional field
+        *[("torsion_bar.k_tb", b, ("finite",))  # NaN and infinities, bare or with a unit
+          for b in (math.nan, math.inf, -math.inf, "nan N*m/rad", "inf N*m/rad")],
+        ("worm.J_ww", "-2e-3 kg*m^2", ("out of range", "> 0")),  # a negative inertia: the allowed range
+    ],
+)
+def test_a_bad_value_is_one_line_naming_its_key(
+    default_tree: dict[str, Any], key: str, bad: Any, says: tuple[str, ...]
+) -> None:
+    """A value of the wrong dimension, without a unit, not finite or out of range is rejected in one
+    line that names the key and says what is wrong."""
+    problems = _problems(_tree(default_tree, **{key: bad}))
     assert len(problems) == 1
-    assert problems[0].startswith("worm.gamma:")
-    assert "dimension" in problems[0] and "rad" in problems[0]
-
-
-def test_string_without_unit_is_named(default_tree: dict[str, Any]) -> None:
-    """A quoted number with no unit for a dimensional field is rejected, naming the key."""
-    problems = _problems(_tree(default_tree, **{"motor.L_m": "1e-4"}))
-    assert len(problems) == 1
-    assert problems[0].startswith("motor.L_m:")
-    assert "no unit" in problems[0]
-
-
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, "nan N*m/rad", "inf N*m/rad"])
-def test_non_finite_is_named(default_tree: dict[str, Any], bad: Any) -> None:
-    """NaN and infinities (bare or with a unit) are rejected, naming the key."""
-    problems = _problems(_tree(default_tree, **{"torsion_bar.k_tb": bad}))
-    assert len(problems) == 1
-    assert problems[0].startswith("torsion_bar.k_tb:")
-    assert "finite" in problems[0]
-
-
-def test_out_of_range_is_named(default_tree: dict[str, Any]) -> None:
-    """A negative inertia is out of range; the message names the key and the allowed range."""
-    problems = _problems(_tree(default_tree, **{"worm.J_ww": "-2e-3 kg*m^2"}))
-    assert len(problems) == 1
-    assert problems[0].startswith("worm.J_ww:")
-    assert "out of range" in problems[0] and "> 0" in problems[0]
+    assert problems[0].startswith(f"{key}:")
+    assert all(word in problems[0] for word in says)
 
 
 def test_every_problem_is_reported_at_once(default_tree: dict[str, Any]) -> None:
@@ -471,10 +457,7 @@ def test_shipped_file_loads_with_the_same_si_values(path_cls: tuple[Path, type])
 def test_angular_units_in_a_set(default_tree: dict[str, Any], key: str, text: str, si: float) -> None:
     """A frequency converts to an angular-rate field with 2 pi; per-degree and per-rpm units convert."""
     p = P.load(CepsParams, _tree(default_tree, **{key: text}))
-    obj: Any = p
-    for part in key.split("."):
-        obj = getattr(obj, part)
-    assert obj == pytest.approx(si, rel=1e-12)
+    assert attrgetter(key)(p) == pytest.approx(si, rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -506,15 +489,11 @@ def test_angle_mismatch_in_a_set_is_named(
 
 def test_angular_rate_for_the_map_rate_is_refused() -> None:
     """The controller's sample rate (Hz) refuses an angular rate, naming the key and the Hz value."""
-    from controllers.standard_map import StandardMapParams
-    from controllers.standard_map import default_params_path as map_path
-
-    tree = tomllib.loads(map_path().read_text())
+    tree = _map_tree()
     tree["sample_rate"] = "6283.185307179586 rad/s"
-    with pytest.raises(ParameterError) as info:
-        P.load(StandardMapParams, tree)
-    assert len(info.value.problems) == 1
-    assert info.value.problems[0].startswith("sample_rate:") and "write 1000 Hz" in info.value.problems[0]
+    problems = _map_problems(tree)
+    assert len(problems) == 1
+    assert problems[0].startswith("sample_rate:") and "write 1000 Hz" in problems[0]
 
 
 # --- plausible ranges ---------------------------------------------------------------------------------
@@ -615,9 +594,8 @@ def test_implausible_fields_are_named(default_tree: dict[str, Any], key: str, va
 def test_implausible_array_warns_once_per_field() -> None:
     """A boost table with assist beyond 100 N m warns once, naming the worst element and the count."""
     from controllers.standard_map import StandardMapParams
-    from controllers.standard_map import default_params_path as map_path
 
-    tree = tomllib.loads(map_path().read_text())
+    tree = _map_tree()
     tree["boost"]["T_assist"][0][5] = 400.0
     tree["boost"]["T_assist"][0][6] = 400.0
     tree["boost"]["T_assist"][1][6] = 150.0
@@ -696,9 +674,7 @@ def _map_tree() -> dict[str, Any]:
 def _map_problems(tree: dict[str, Any]) -> list[str]:
     from controllers.standard_map import StandardMapParams
 
-    with pytest.raises(ParameterError) as info:
-        P.load(StandardMapParams, tree)
-    return info.value.problems
+    return _problems(tree, StandardMapParams)
 
 
 def test_map_rules_skip_failed_fields() -> None:
