@@ -67,6 +67,20 @@ class _NoParams:
     """The sensor loop's (empty) parameter set."""
 
 
+def shared_subexpressions(fn: ca.Function) -> ca.Function:
+    """``fn`` (an SX Function) with each repeated subexpression evaluated once (``casadi.cse``).
+
+    The Rosenbrock step builds the plant's right-hand side once per stage, and each build
+    repeats the terms that depend on the parameters alone (the trigonometry of the column's
+    joint angles) and those the Jacobian shares with ``f``; CasADi's generated C evaluates
+    each copy. Merging identical operations on identical operands changes no result (the
+    same IEEE operations in the same order): the outputs are those of ``fn`` bit for bit.
+    """
+    args = fn.sx_in()
+    outs = fn.call(args)
+    return ca.Function(fn.name(), args, ca.cse(outs), fn.name_in(), fn.name_out())
+
+
 def _c_array(name: str, ctype: str, values: Sequence[Any]) -> str:
     vals = list(values) or [0]
     body = ", ".join(repr(float(v)) if ctype == "double" else str(int(v)) for v in vals)
@@ -165,7 +179,7 @@ def build(
     pc = np.zeros(0) if pc is None else np.asarray(pc, float)
     xc0 = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
     p = np.asarray(p, float)
-    functions = {"FMU_DISC": cl.discrete_part, "FMU_STEP": cl.step, "FMU_OUT": pl.h}
+    functions = {"FMU_DISC": cl.discrete_part, "FMU_STEP": shared_subexpressions(cl.step), "FMU_OUT": pl.h}
     names = {m: f.name() for m, f in functions.items()}
     noisy = [c.name for c in cl.channels if p[pl.param_names.index(c.std_param)] != 0]
     if noisy:
