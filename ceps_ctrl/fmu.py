@@ -81,6 +81,21 @@ def shared_subexpressions(fn: ca.Function) -> ca.Function:
     return ca.Function(fn.name(), args, ca.cse(outs), fn.name_in(), fn.name_out())
 
 
+def without_outputs(fn: ca.Function, drop: Sequence[str]) -> ca.Function:
+    """``fn`` without its outputs ``drop``, and without the work that only they need.
+
+    The closed loop's discrete part returns the plant's outputs at the sample instant
+    (``y``, a second evaluation of ``h``); the FMU's outputs are those at the end of each
+    communication step, so there they would be computed and overwritten. ``fn``'s graph is
+    inlined so that the evaluations the kept outputs do not depend on are left out; the kept
+    outputs are ``fn``'s, the same operations.
+    """
+    args = fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+    outs = fn.call(args, True, False)
+    keep = [n for n in fn.name_out() if n not in drop]
+    return ca.Function(fn.name(), args, [outs[fn.name_out().index(n)] for n in keep], fn.name_in(), keep)
+
+
 def _c_array(name: str, ctype: str, values: Sequence[Any]) -> str:
     vals = list(values) or [0]
     body = ", ".join(repr(float(v)) if ctype == "double" else str(int(v)) for v in vals)
@@ -179,7 +194,11 @@ def build(
     pc = np.zeros(0) if pc is None else np.asarray(pc, float)
     xc0 = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
     p = np.asarray(p, float)
-    functions = {"FMU_DISC": cl.discrete_part, "FMU_STEP": shared_subexpressions(cl.step), "FMU_OUT": pl.h}
+    functions = {
+        "FMU_DISC": without_outputs(cl.discrete_part, ("y",)),
+        "FMU_STEP": shared_subexpressions(cl.step),
+        "FMU_OUT": pl.h,
+    }
     names = {m: f.name() for m, f in functions.items()}
     noisy = [c.name for c in cl.channels if p[pl.param_names.index(c.std_param)] != 0]
     if noisy:

@@ -2,8 +2,9 @@
  *
  * Compiled with CasADi's generated code of three functions and a model header (fmu_model.h)
  * that names them and holds the model's sizes, start values and settings:
- *   FMU_DISC  (x, xc, m_held, exo, w, mask, p, pc) -> (u, xc_next, meas, y, cy)
- *             sensors and the discrete law at a sample instant (ceps_ctrl.closed_loop);
+ *   FMU_DISC  (x, xc, m_held, exo, w, mask, p, pc) -> (u, xc_next, meas, cy)
+ *             sensors and the discrete law at a sample instant (ceps_ctrl.closed_loop; its
+ *             plant outputs y left out: the FMU's are those at the end of a doStep);
  *   FMU_STEP  (x, u, p, h) -> (x_next, err): one Rosenbrock step with its error estimate;
  *   FMU_OUT   (x, u, p) -> y: the plant's outputs.
  *
@@ -152,7 +153,7 @@ static int sample(Instance* s) {
   for (i = 0; i < FMU_NCH; ++i) s->mask[i] = (s->k % FMU_EVERY[i]) == 0 ? 1.0 : 0.0;
   s->arg[0] = s->x; s->arg[1] = s->xc; s->arg[2] = s->mh; s->arg[3] = s->exo;
   s->arg[4] = s->wn; s->arg[5] = s->mask; s->arg[6] = s->p; s->arg[7] = s->pc;
-  s->res[0] = s->u; s->res[1] = s->xc_next; s->res[2] = s->meas; s->res[3] = s->y; s->res[4] = s->cy;
+  s->res[0] = s->u; s->res[1] = s->xc_next; s->res[2] = s->meas; s->res[3] = s->cy;
   flag = FMU_DISC(s->arg, s->res, s->iw, s->w, 0);
   if (flag) return flag;
   memcpy(s->xc, s->xc_next, sizeof(double) * FMU_NXC);
