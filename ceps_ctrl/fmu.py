@@ -67,18 +67,28 @@ class _NoParams:
     """The sensor loop's (empty) parameter set."""
 
 
-def shared_subexpressions(fn: ca.Function) -> ca.Function:
-    """``fn`` (an SX Function) with each repeated subexpression evaluated once (``casadi.cse``).
+def split_step(step: ca.Function) -> tuple[ca.Function, ca.Function]:
+    """The Rosenbrock step ``(x, u, p, h) -> (x_next, err)`` as ``pp = par(p)`` and
+    ``(x, u, p, pp, h) -> (x_next, err)``: the terms that depend on the parameters alone
+    (the trigonometry of the column's joint angles, ratios of masses and stiffnesses), which
+    every stage of every step would otherwise evaluate again, computed once per parameter set.
 
-    The Rosenbrock step builds the plant's right-hand side once per stage, and each build
-    repeats the terms that depend on the parameters alone (the trigonometry of the column's
-    joint angles) and those the Jacobian shares with ``f``; CasADi's generated C evaluates
-    each copy. Merging identical operations on identical operands changes no result (the
-    same IEEE operations in the same order): the outputs are those of ``fn`` bit for bit.
+    Both are built from ``step``'s own expression: each repeated subexpression is merged first
+    (``casadi.cse``: the Jacobian shares terms with ``f``, each stage repeats those of the
+    parameters), then the purely parametric ones are cut out (``casadi.extract_parametric``).
+    Merging identical operations on identical operands and evaluating them earlier changes no
+    result: the outputs are ``step``'s bit for bit.
     """
-    args = fn.sx_in()
-    outs = fn.call(args)
-    return ca.Function(fn.name(), args, ca.cse(outs), fn.name_in(), fn.name_out())
+    args = step.sx_in()
+    ip = step.name_in().index("p")
+    expr, pp_syms, pp_vals = ca.extract_parametric(ca.cse(step.call(args)), args[ip])
+    pp = ca.veccat(*pp_syms) if pp_syms else ca.SX(0, 1)
+    vals = ca.veccat(*pp_vals) if pp_vals else ca.SX(0, 1)
+    par = ca.Function(f"{step.name()}_par", [args[ip]], [vals], ["p"], ["pp"])
+    names = step.name_in()
+    fast = ca.Function(step.name(), [*args[: ip + 1], pp, *args[ip + 1 :]], expr,
+                       [*names[: ip + 1], "pp", *names[ip + 1 :]], step.name_out())  # fmt: skip
+    return par, fast
 
 
 def without_outputs(fn: ca.Function, drop: Sequence[str]) -> ca.Function:
@@ -109,7 +119,7 @@ def _guid(*parts: str) -> str:
 
 def _model_header(
     cl: ClosedLoop, names: dict[str, str], guid: str, p: np.ndarray, pc: np.ndarray, xc0: np.ndarray,
-    x_scale: np.ndarray, y_out: list[int], exo0: np.ndarray,
+    x_scale: np.ndarray, y_out: list[int], exo0: np.ndarray, npp: int,
 ) -> str:  # fmt: skip
     """``fmu_model.h``: the generated functions' names, sizes, start values and settings."""
     pl, ct, opt = cl.plant, cl.controller, cl.options
@@ -129,7 +139,7 @@ def _model_header(
     dims = {
         "FMU_NX": pl.nx, "FMU_NU": pl.nu, "FMU_NY": pl.ny, "FMU_NYOUT": len(y_out), "FMU_NXC": len(ct.states),
         "FMU_NCH": len(cl.channels), "FMU_NEXO": len(cl.exogenous), "FMU_NCY": len(ct.outputs),
-        "FMU_NP": len(p), "FMU_NPC": len(pc), "FMU_MAX_STEPS": opt.max_steps,
+        "FMU_NP": len(p), "FMU_NPC": len(pc), "FMU_NPP": npp, "FMU_MAX_STEPS": opt.max_steps,
     }  # fmt: skip
     lines += [f"#define {k} {v}" for k, v in dims.items()]
     lines += [
@@ -194,9 +204,11 @@ def build(
     pc = np.zeros(0) if pc is None else np.asarray(pc, float)
     xc0 = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
     p = np.asarray(p, float)
+    par, step = split_step(cl.step)
     functions = {
         "FMU_DISC": without_outputs(cl.discrete_part, ("y",)),
-        "FMU_STEP": shared_subexpressions(cl.step),
+        "FMU_PAR": par,
+        "FMU_STEP": step,
         "FMU_OUT": pl.h,
     }
     names = {m: f.name() for m, f in functions.items()}
@@ -215,7 +227,9 @@ def build(
         gen.add(fn)
     gen_c = gen.dump()
     guid = _guid(gen_c, repr(p.tolist()), repr(pc.tolist()), identifier)
-    header = _model_header(cl, names, guid, p, pc, xc0, np.asarray(x_scale, float), y_out, exo0)
+    header = _model_header(
+        cl, names, guid, p, pc, xc0, np.asarray(x_scale, float), y_out, exo0, par.size1_out(0)
+    )
     driver = _DRIVER.read_text()
     # the binary: the simulator's own compilation of the same functions (cached), with the model
     # data in the driver's unit so that the cache key covers it

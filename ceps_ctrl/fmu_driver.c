@@ -5,7 +5,9 @@
  *   FMU_DISC  (x, xc, m_held, exo, w, mask, p, pc) -> (u, xc_next, meas, cy)
  *             sensors and the discrete law at a sample instant (ceps_ctrl.closed_loop; its
  *             plant outputs y left out: the FMU's are those at the end of a doStep);
- *   FMU_STEP  (x, u, p, h) -> (x_next, err): one Rosenbrock step with its error estimate;
+ *   FMU_PAR   p -> pp: the step's terms that depend on the plant parameters alone, evaluated
+ *             when the parameters change (at reset, and before a doStep after fmi2SetReal of one);
+ *   FMU_STEP  (x, u, p, pp, h) -> (x_next, err): one Rosenbrock step with its error estimate;
  *   FMU_OUT   (x, u, p) -> y: the plant's outputs.
  *
  * Time is kept as sample index k (period FMU_TS) and the phase tau in [0, FMU_TS). A doStep of
@@ -64,6 +66,8 @@ typedef long long int cl_int;
 
 int FMU_DISC(const double** arg, double** res, cl_int* iw, double* w, int mem);
 int FMU_DISC_WORK(cl_int* sz_arg, cl_int* sz_res, cl_int* sz_iw, cl_int* sz_w);
+int FMU_PAR(const double** arg, double** res, cl_int* iw, double* w, int mem);
+int FMU_PAR_WORK(cl_int* sz_arg, cl_int* sz_res, cl_int* sz_iw, cl_int* sz_w);
 int FMU_STEP(const double** arg, double** res, cl_int* iw, double* w, int mem);
 int FMU_STEP_WORK(cl_int* sz_arg, cl_int* sz_res, cl_int* sz_iw, cl_int* sz_w);
 int FMU_OUT(const double** arg, double** res, cl_int* iw, double* w, int mem);
@@ -86,7 +90,8 @@ typedef struct {
   int logging;
   double x[FMU_NX], xc[A1(FMU_NXC)], mh[A1(FMU_NCH)], exo[A1(FMU_NEXO)];
   double u[FMU_NU], y[FMU_NY], meas[A1(FMU_NCH)], cy[A1(FMU_NCY)];
-  double p[FMU_NP], pc[A1(FMU_NPC)], rtol, h, tau;
+  double p[FMU_NP], pc[A1(FMU_NPC)], pp[A1(FMU_NPP)], rtol, h, tau;
+  int pp_stale;                  /* p changed since pp was evaluated */
   long long k;                   /* samples taken */
   double wn[A1(FMU_NCH)], mask[A1(FMU_NCH)];
   double xc_next[A1(FMU_NXC)], xn[FMU_NX], err[FMU_NX], xacc[FMU_NX];
@@ -141,10 +146,22 @@ static void reset(Instance* s) {
   for (i = 0; i < FMU_NEXO; ++i) s->exo[i] = FMU_EXO0[i];
   for (i = 0; i < FMU_NP; ++i) s->p[i] = FMU_P0[i];
   for (i = 0; i < FMU_NPC; ++i) s->pc[i] = FMU_PC0[i];
+  s->pp_stale = 1;
   s->rtol = FMU_RTOL0;
   s->h = FMU_TS;
   s->tau = 0.0;
   s->k = 0;
+}
+
+/* the parametric terms of the step for the current parameters */
+static int parametric(Instance* s) {
+  int flag;
+  if (!s->pp_stale) return 0;
+  s->arg[0] = s->p;
+  s->res[0] = s->pp;
+  flag = FMU_PAR(s->arg, s->res, s->iw, s->w, 0);
+  if (!flag) s->pp_stale = 0;
+  return flag;
 }
 
 /* sensors and law at the sample instant k */
@@ -174,7 +191,7 @@ static int integrate(Instance* s, double tau_end) {
     rest = tau_end - t;
     clipped = s->h >= rest;
     hh = clipped ? rest : s->h;
-    s->arg[0] = s->xacc; s->arg[1] = s->u; s->arg[2] = s->p; s->arg[3] = &hh;
+    s->arg[0] = s->xacc; s->arg[1] = s->u; s->arg[2] = s->p; s->arg[3] = s->pp; s->arg[4] = &hh;
     s->res[0] = s->xn; s->res[1] = s->err;
     FMU_STEP(s->arg, s->res, s->iw, s->w, 0);
     for (i = 0; i < FMU_NX; ++i) {
@@ -212,7 +229,7 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
                                           fmi2String resources, const fmi2CallbackFunctions* cb,
                                           fmi2Boolean visible, fmi2Boolean logging) {
   Instance* s;
-  cl_int a1, r1, i1, w1, a2, r2, i2, w2, a3, r3, i3, w3, na, nr, ni, nw;
+  cl_int a1, r1, i1, w1, a2, r2, i2, w2, a3, r3, i3, w3, a4, r4, i4, w4, na, nr, ni, nw;
   (void)resources; (void)visible;
   if (!cb) return NULL;
   if (type != fmi2CoSimulation || !guid || strcmp(guid, FMU_GUID) != 0) {
@@ -230,10 +247,11 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
   FMU_DISC_WORK(&a1, &r1, &i1, &w1);
   FMU_STEP_WORK(&a2, &r2, &i2, &w2);
   FMU_OUT_WORK(&a3, &r3, &i3, &w3);
-  na = a1 > a2 ? a1 : a2; na = na > a3 ? na : a3;
-  nr = r1 > r2 ? r1 : r2; nr = nr > r3 ? nr : r3;
-  ni = i1 > i2 ? i1 : i2; ni = ni > i3 ? ni : i3;
-  nw = w1 > w2 ? w1 : w2; nw = nw > w3 ? nw : w3;
+  FMU_PAR_WORK(&a4, &r4, &i4, &w4);
+  na = a1 > a2 ? a1 : a2; na = na > a3 ? na : a3; na = na > a4 ? na : a4;
+  nr = r1 > r2 ? r1 : r2; nr = nr > r3 ? nr : r3; nr = nr > r4 ? nr : r4;
+  ni = i1 > i2 ? i1 : i2; ni = ni > i3 ? ni : i3; ni = ni > i4 ? ni : i4;
+  nw = w1 > w2 ? w1 : w2; nw = nw > w3 ? nw : w3; nw = nw > w4 ? nw : w4;
   s->arg = (const double**)alloc(s, (size_t)A1(na), sizeof(double*));
   s->res = (double**)alloc(s, (size_t)A1(nr), sizeof(double*));
   s->iw = (cl_int*)alloc(s, (size_t)A1(ni), sizeof(cl_int));
@@ -311,6 +329,7 @@ FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
     }
     v = variable(s, vr[i]);
     *v = value[i];
+    if (vr[i] >= VR_P && vr[i] < VR_PC) s->pp_stale = 1;
   }
   assemble_u(s);
   return fmi2OK;
@@ -370,6 +389,10 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real H, fmi2B
   (void)no_prior;
   if (H < 0.0 || fabs(t - now) > 1e-9 * (1.0 + fabs(now))) {
     logmsg(s, fmi2Error, "doStep at t = %.9g s with step %g s; the FMU is at %.9g s", t, H, now);
+    return fmi2Error;
+  }
+  if (parametric(s)) {
+    logmsg(s, fmi2Error, "the step's parametric terms failed at t = %.6f s", now);
     return fmi2Error;
   }
   while (remaining > 1e-12 * FMU_TS) {

@@ -99,6 +99,44 @@ def test_simulate_fmu_matches_the_native_sine_steer_run(fmus, native, kind):
     assert np.max(np.abs(res["theta_sw"] - ts["theta_sw"])) <= 1e-6
 
 
+def test_a_parameter_changed_between_steps_takes_effect_in_the_steps_parametric_terms(fmus):
+    """The motor's torque constant enters the terms the FMU evaluates once per parameter set
+    (ceps_ctrl.fmu.split_step). Set from FMPy between two doSteps (at 0.1 s, the plant still at
+    rest, the driver's sine starting then), the run equals the native one with that constant from
+    the start to 1e-9 rad, and differs from the shipped constant's run by far more."""
+    Ts, t_on, duration, T0, f = SM.law().model.Ts, 0.1, 0.6, 3.0, 1.0
+    k_t = 1.3 * load_params().motor.k_t
+    n = int(round(duration / Ts))
+
+    def torque(t):
+        return np.where(t >= t_on - 1e-12, T0 * np.sin(2 * math.pi * f * (t - t_on)), 0.0)
+
+    fmu, vr = _slave(fmus["law"], "retune")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    theta = np.zeros(n)
+    T_drv = torque(np.arange(n) * Ts)
+    for j in range(n):
+        if j == int(round(t_on / Ts)):
+            fmu.setReal([vr["motor.k_t"]], [k_t])
+        theta[j] = fmu.getReal([vr["theta_sw"]])[0]
+        fmu.setReal([vr["T_drv"]], [T_drv[j]])
+        fmu.doStep(currentCommunicationPoint=j * Ts, communicationStepSize=Ts)
+    fmu.freeInstance()
+
+    def run(p):
+        return simulate(p, SM.law(), duration, lambda t: {"T_drv": torque(t), "F_ld": 0 * t, "v_veh": 0 * t},
+                        options=S.sim_options(S.load(SINE)))  # fmt: skip
+
+    ref = run(P.replace(load_params(), **{"motor.k_t": k_t}))
+    shipped = run(load_params())
+    assert np.max(np.abs(ref["theta_sw"])) > 0.1
+    assert np.max(np.abs(theta - ref["theta_sw"])) <= 1e-9
+    assert np.max(np.abs(shipped["theta_sw"] - ref["theta_sw"])) > 1e-3
+
+
 def _slave(path, name="cosim"):
     md = fmpy.read_model_description(str(path))
     unzipped = fmpy.extract(str(path))
