@@ -9,12 +9,20 @@ RESULT line: the FMU stepped from a bare FMPy loop (``FMU2Slave.doStep`` only, w
 costs without FMPy's input interpolation and recording), and ``simulate_fmu`` with a 10 ms
 communication step (the law still at 1 ms inside, the driver torque held per 10 ms).
 
-Last line: ``RESULT fmu_realtime_factor=<simulated s per wall s> fmu_vs_native=<FMU wall / native wall>``.
+Each run is timed in wall time and in this process's CPU time (``time.process_time``): on a
+machine shared with other work the wall time counts the waits for a core, the CPU time does not
+(it still grows with the contention for caches and cores), so the table gives both and the load
+average over the runs.
+
+Last line: ``RESULT fmu_realtime_factor=<simulated s per wall s> fmu_vs_native=<FMU wall / native wall>
+fmu_realtime_factor_cpu=<simulated s per CPU s> native_realtime_factor=<simulated s per wall s>
+load_avg=<1-minute load average>``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -33,14 +41,16 @@ from studies.runner import simulate
 SCENARIO = "studies/scenarios/sine_steer.toml"
 
 
-def best(fn, repeat: int) -> float:
+def best(fn, repeat: int) -> tuple[float, float]:
+    """The least wall time and the least CPU time of this process [s] over ``repeat`` runs of ``fn``."""
     fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return min(wall), min(cpu)
 
 
 def main() -> None:
@@ -84,21 +94,30 @@ def main() -> None:
             f.doStep(k * Ts, Ts)
         f.freeInstance()
 
+    load_before = os.getloadavg()[0]
     t_native = best(native, args.repeat)
     t_fmu = best(lambda: fmu(Ts), args.repeat)
     t_fmu10 = best(lambda: fmu(10 * Ts), args.repeat)
     t_bare = best(bare, args.repeat)
+    load = max(load_before, os.getloadavg()[0])
     rows = [
         ("native (studies.runner.simulate)", t_native),
         ("FMU, fmpy.simulate_fmu, 1 ms step", t_fmu),
         ("FMU, fmpy.simulate_fmu, 10 ms step", t_fmu10),
         ("FMU, bare FMU2Slave.doStep loop, 1 ms", t_bare),
     ]
-    print(f"{'run (10 s sine steer)':42s} {'wall [s]':>9s} {'x real time':>12s}")
-    for name, w in rows:
-        print(f"{name:42s} {w:9.3f} {sc.duration / w:12.1f}")
-    print(f"FMPy's own share of the 1 ms run: {100 * (t_fmu - t_bare) / t_fmu:.0f} %")
-    print(f"RESULT fmu_realtime_factor={sc.duration / t_fmu:.1f} fmu_vs_native={t_fmu / t_native:.2f}")
+    head = f"{'wall [s]':>9s} {'x real time':>12s} {'CPU [s]':>9s} {'x real time':>12s}"
+    print(f"{'run (10 s sine steer)':42s} {head}")
+    for name, (w, c) in rows:
+        print(f"{name:42s} {w:9.3f} {sc.duration / w:12.1f} {c:9.3f} {sc.duration / c:12.1f}")
+    print(f"FMPy's own share of the 1 ms run (CPU): {100 * (t_fmu[1] - t_bare[1]) / t_fmu[1]:.0f} %")
+    print(f"load average (1 min) during the runs: {load:.2f} on {os.cpu_count()} cores")
+    print(
+        f"RESULT fmu_realtime_factor={sc.duration / t_fmu[0]:.1f} fmu_vs_native={t_fmu[0] / t_native[0]:.2f}"
+        f" fmu_realtime_factor_cpu={sc.duration / t_fmu[1]:.1f}"
+        f" native_realtime_factor={sc.duration / t_native[0]:.1f}"
+        f" load_avg={load:.2f}"
+    )
 
 
 if __name__ == "__main__":
