@@ -7,7 +7,8 @@ Per ECU sample (period ``T_s``)::
     w_raw    = (theta_m_s[k] - theta_m_s[k-1]) / T_s           motor speed by difference [rad/s]
     w_f[k]   = w_f[k-1] + l (w_raw - w_f[k-1]),  l = 1 - exp(-2 pi f_lp T_s)
     T_c      = sat(T_a - K_d w_f / n_w, -T_max, T_max)          column assist command [N m]
-    i_tgt    = T_c / (n_w k_t)                                  [A]
+    i_cmd    = T_c / (n_w k_t)                                  [A]
+    i_tgt[k] = i_tgt[k-1] + sat(i_cmd - i_tgt[k-1], +-di_max T_s)  within the current-rate limit [A]
 
 ``B`` is the boost table: monotone cubic (:func:`ceps_ctrl.interp.pchip`) in torque,
 linear in vehicle speed. ``n_w`` and ``k_t`` are the ECU's calibration values.
@@ -121,6 +122,8 @@ STATES = (
     Signal("theta_m_prev", "rad", "previous motor angle sample"),
     Signal("omega_f", "rad/s", "filtered motor speed"),
 )
+# the rate limit's memory: the last current target sent (every law ends with :func:`slewed`)
+SLEW = (Signal("i_sent", "A", "last current target sent to the power stage"),)
 INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in ("T_tb_s", "theta_m_s", "v_veh_s"))
 OUTPUTS = (COMMAND, Signal("T_assist", "N*m", "column assist command"))
 
@@ -174,10 +177,22 @@ def command(T_column: Any, p: StandardMapParams) -> dict[str, Any]:
     return {"i_tgt": T_c / (p.n_w * p.k_t), "T_assist": T_c}
 
 
+def slewed(out: dict[str, Any], xc: Vars, p: StandardMapParams) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A law's outputs ``out`` with its current target within the power stage's current-rate limit,
+    ``i_tgt[k] = i_tgt[k-1] + sat(i_cmd - i_tgt[k-1], -di_max T_s, di_max T_s)`` [A] (and
+    ``T_assist = i_tgt n_w k_t`` [N m]), and the next :data:`SLEW` state. Every law's command ends
+    here, so that no step of its current exceeds what the power stage can follow (a fault, a
+    fallback or a torque-sensor step included); in normal steering the limit is not reached."""
+    step = p.di_max / p.sample_rate
+    i_tgt = xc.i_sent + sat(out["i_tgt"] - xc.i_sent, -step, step)
+    return {**out, "i_tgt": i_tgt, "T_assist": i_tgt * p.n_w * p.k_t}, {"i_sent": i_tgt}
+
+
 def update(xc: Vars, m: Vars, p: StandardMapParams) -> tuple[dict, dict]:
     """One ECU step of the standard map (module docstring)."""
     t = map_terms(xc, m, p)
-    return t.nxt, command(t.T_boost + t.T_damp, p)
+    out, sent = slewed(command(t.T_boost + t.T_damp, p), xc, p)
+    return {**t.nxt, **sent}, out
 
 
 def default_params_path() -> Path:
@@ -214,7 +229,7 @@ def map_law_model(
 
 def standard_map(params: StandardMapParams) -> DiscreteModel:
     """The standard map as a DiscreteModel (structure from ``params``' table shape and rate)."""
-    return map_law_model("standard_map", STATES, OUTPUTS, StandardMapParams, update, params, params)
+    return map_law_model("standard_map", STATES + SLEW, OUTPUTS, StandardMapParams, update, params, params)
 
 
 def design(p: Any, bench: Any, tuning: None = None, base: StandardMapParams | None = None) -> Any:

@@ -70,6 +70,16 @@ def test_damaged_library_is_reported_and_rebuilt(cache, capsys, damage):
     assert len(libs) == 1 and _digest_in_name(libs[0]) == hashlib.sha256(libs[0].read_bytes()).hexdigest()
 
 
+def test_a_folder_where_the_library_belongs_is_named(cache):
+    """A folder under the library's cache name (a user's copy gone wrong) cannot be replaced by the
+    build: the error names it instead of a rebuild that would fail on it."""
+    so = codegen.compiled_path(_fn(), verbose=False)
+    so.unlink()
+    so.mkdir()
+    with pytest.raises(CepsError, match=f"{so} is a folder where a library belongs"):
+        codegen.compiled_path(_fn(), verbose=False)
+
+
 def test_intact_library_is_reused_without_compiling(cache, monkeypatch):
     so = codegen.compiled_path(_fn(), verbose=False)
     stamp = so.stat().st_mtime_ns
