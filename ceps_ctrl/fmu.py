@@ -4,8 +4,11 @@ The FMU is built from the project's own generated C, the same functions the clos
 simulator compiles (:class:`ceps_ctrl.closed_loop.ClosedLoop`): the discrete part (sensors and
 law at a sample instant), one Rosenbrock step of the plant with its error estimate, and the
 plant's outputs, driven by ``fmu_driver.c`` (its docstring: sample instants every ``Ts``, the
-step control of ``cl_driver.c`` between them). Without a law, the discrete part is the sensors
-alone (:func:`sensor_loop`) and the motor current target is an input of the FMU.
+step control of ``cl_driver.c`` between them). Two of them are rewritten for speed without
+changing a result: the step with its repeated and purely parametric terms evaluated once
+(:func:`split_step`), the discrete part without the plant outputs it would compute a second time
+(:func:`without_outputs`). Without a law, the discrete part is the sensors alone
+(:func:`sensor_loop`) and the motor current target is an input of the FMU.
 
 ``modelDescription.xml`` declares, each with its name, unit and description:
 
