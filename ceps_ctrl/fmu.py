@@ -4,8 +4,11 @@ The FMU is built from the project's own generated C, the same functions the clos
 simulator compiles (:class:`ceps_ctrl.closed_loop.ClosedLoop`): the discrete part (sensors and
 law at a sample instant), one Rosenbrock step of the plant with its error estimate, and the
 plant's outputs, driven by ``fmu_driver.c`` (its docstring: sample instants every ``Ts``, the
-step control of ``cl_driver.c`` between them). Without a law, the discrete part is the sensors
-alone (:func:`sensor_loop`) and the motor current target is an input of the FMU.
+step control of ``cl_driver.c`` between them). Two of them are rewritten for speed without
+changing a result: the step with its repeated and purely parametric terms evaluated once
+(:func:`split_step`), the discrete part without the plant outputs it would compute a second time
+(:func:`without_outputs`). Without a law, the discrete part is the sensors alone
+(:func:`sensor_loop`) and the motor current target is an input of the FMU.
 
 ``modelDescription.xml`` declares, each with its name, unit and description:
 
@@ -67,6 +70,45 @@ class _NoParams:
     """The sensor loop's (empty) parameter set."""
 
 
+def split_step(step: ca.Function) -> tuple[ca.Function, ca.Function]:
+    """The Rosenbrock step ``(x, u, p, h) -> (x_next, err)`` as ``pp = par(p)`` and
+    ``(x, u, p, pp, h) -> (x_next, err)``: the terms that depend on the parameters alone
+    (the trigonometry of the column's joint angles, ratios of masses and stiffnesses), which
+    every stage of every step would otherwise evaluate again, computed once per parameter set.
+
+    Both are built from ``step``'s own expression: each repeated subexpression is merged first
+    (``casadi.cse``: the Jacobian shares terms with ``f``, each stage repeats those of the
+    parameters), then the purely parametric ones are cut out (``casadi.extract_parametric``).
+    Merging identical operations on identical operands and evaluating them earlier changes no
+    result: the outputs are ``step``'s bit for bit.
+    """
+    args = step.sx_in()
+    ip = step.name_in().index("p")
+    expr, pp_syms, pp_vals = ca.extract_parametric(ca.cse(step.call(args)), args[ip])
+    pp = ca.veccat(*pp_syms) if pp_syms else ca.SX(0, 1)
+    vals = ca.veccat(*pp_vals) if pp_vals else ca.SX(0, 1)
+    par = ca.Function(f"{step.name()}_par", [args[ip]], [vals], ["p"], ["pp"])
+    names = step.name_in()
+    fast = ca.Function(step.name(), [*args[: ip + 1], pp, *args[ip + 1 :]], expr,
+                       [*names[: ip + 1], "pp", *names[ip + 1 :]], step.name_out())  # fmt: skip
+    return par, fast
+
+
+def without_outputs(fn: ca.Function, drop: Sequence[str]) -> ca.Function:
+    """``fn`` without its outputs ``drop``, and without the work that only they need.
+
+    The closed loop's discrete part returns the plant's outputs at the sample instant
+    (``y``, a second evaluation of ``h``); the FMU's outputs are those at the end of each
+    communication step, so there they would be computed and overwritten. ``fn``'s graph is
+    inlined so that the evaluations the kept outputs do not depend on are left out; the kept
+    outputs are ``fn``'s, the same operations.
+    """
+    args = fn.mx_in() if fn.is_a("MXFunction") else fn.sx_in()
+    outs = fn.call(args, True, False)
+    keep = [n for n in fn.name_out() if n not in drop]
+    return ca.Function(fn.name(), args, [outs[fn.name_out().index(n)] for n in keep], fn.name_in(), keep)
+
+
 def _c_array(name: str, ctype: str, values: Sequence[Any]) -> str:
     vals = list(values) or [0]
     body = ", ".join(repr(float(v)) if ctype == "double" else str(int(v)) for v in vals)
@@ -80,7 +122,7 @@ def _guid(*parts: str) -> str:
 
 def _model_header(
     cl: ClosedLoop, names: dict[str, str], guid: str, p: np.ndarray, pc: np.ndarray, xc0: np.ndarray,
-    x_scale: np.ndarray, y_out: list[int], exo0: np.ndarray,
+    x_scale: np.ndarray, y_out: list[int], exo0: np.ndarray, npp: int,
 ) -> str:  # fmt: skip
     """``fmu_model.h``: the generated functions' names, sizes, start values and settings."""
     pl, ct, opt = cl.plant, cl.controller, cl.options
@@ -100,7 +142,7 @@ def _model_header(
     dims = {
         "FMU_NX": pl.nx, "FMU_NU": pl.nu, "FMU_NY": pl.ny, "FMU_NYOUT": len(y_out), "FMU_NXC": len(ct.states),
         "FMU_NCH": len(cl.channels), "FMU_NEXO": len(cl.exogenous), "FMU_NCY": len(ct.outputs),
-        "FMU_NP": len(p), "FMU_NPC": len(pc), "FMU_MAX_STEPS": opt.max_steps,
+        "FMU_NP": len(p), "FMU_NPC": len(pc), "FMU_NPP": npp, "FMU_MAX_STEPS": opt.max_steps,
     }  # fmt: skip
     lines += [f"#define {k} {v}" for k, v in dims.items()]
     lines += [
@@ -165,7 +207,13 @@ def build(
     pc = np.zeros(0) if pc is None else np.asarray(pc, float)
     xc0 = np.zeros(len(ct.states)) if xc0 is None else np.asarray(xc0, float)
     p = np.asarray(p, float)
-    functions = {"FMU_DISC": cl.discrete_part, "FMU_STEP": cl.step, "FMU_OUT": pl.h}
+    par, step = split_step(cl.step)
+    functions = {
+        "FMU_DISC": without_outputs(cl.discrete_part, ("y",)),
+        "FMU_PAR": par,
+        "FMU_STEP": step,
+        "FMU_OUT": pl.h,
+    }
     names = {m: f.name() for m, f in functions.items()}
     noisy = [c.name for c in cl.channels if p[pl.param_names.index(c.std_param)] != 0]
     if noisy:
@@ -182,7 +230,9 @@ def build(
         gen.add(fn)
     gen_c = gen.dump()
     guid = _guid(gen_c, repr(p.tolist()), repr(pc.tolist()), identifier)
-    header = _model_header(cl, names, guid, p, pc, xc0, np.asarray(x_scale, float), y_out, exo0)
+    header = _model_header(
+        cl, names, guid, p, pc, xc0, np.asarray(x_scale, float), y_out, exo0, par.size1_out(0)
+    )
     driver = _DRIVER.read_text()
     # the binary: the simulator's own compilation of the same functions (cached), with the model
     # data in the driver's unit so that the cache key covers it
