@@ -31,10 +31,10 @@ import numpy as np
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import standard_map
 from plant.ceps import load_params
-from studies import scenario as S
+from studies import scenario as sim_scenario
 from studies.export import plant_fmu
 from studies.runner import simulate
 
@@ -57,22 +57,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    sc = S.load(SCENARIO)
-    plant = P.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
+    sc = sim_scenario.load(SCENARIO)
+    plant = param_sets.replace(
+        load_params(), **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld}
+    )
     law = standard_map.law()
     Ts = law.model.Ts
     tmp = tempfile.TemporaryDirectory()
     path = Path(tmp.name) / "ceps_map.fmu"
     path.write_bytes(plant_fmu(plant, law, sc.driver_port, "spring", "ceps_map"))
     t = np.arange(int(round(sc.duration / Ts))) * Ts
-    prof = S.profiles(sc)(t)
+    prof = sim_scenario.profiles(sc)(t)
     table = np.zeros(len(t), dtype=[("time", float), ("T_drv", float), ("F_ld", float), ("v_veh", float)])
     table["time"] = t
     for n in ("T_drv", "F_ld", "v_veh"):
         table[n] = prof[n]
 
     def native() -> None:
-        simulate(plant, law, sc.duration, S.profiles(sc), sc.driver_port, S.sim_options(sc))
+        simulate(
+            plant, law, sc.duration, sim_scenario.profiles(sc), sc.driver_port, sim_scenario.sim_options(sc)
+        )
 
     def fmu(step: float) -> None:
         simulate_fmu(str(path), stop_time=sc.duration, output_interval=step, input=table, output=["theta_sw"])

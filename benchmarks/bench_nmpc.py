@@ -35,10 +35,10 @@ import warnings
 import casadi as ca
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.replay import replay
 from controllers import design as bench_design
-from controllers import nmpc as NM
+from controllers import nmpc
 from plant.ceps import load_params
 from studies.compare.compare import STUDY
 from studies.compare.scenario import with_noise
@@ -54,19 +54,19 @@ def stats(t: np.ndarray) -> tuple[float, float, float]:
 
 def build(N: int):
     plant = with_noise(load_params(), STUDY.scenario({}).sensors)
-    tun = P.replace(NM.load_tuning(), **{"horizon.N": N})
-    params, _ = NM.design_params(plant, bench_design.load_options(), tun)
+    tun = param_sets.replace(nmpc.load_tuning(), **{"horizon.N": N})
+    params, _ = nmpc.design_params(plant, bench_design.load_options(), tun)
     return plant, params
 
 
 def problems(plant, params, samples: int):
     """The problems (x0, U, u_prev, q) of the first ``samples`` ECU samples of the closed-loop run."""
-    law = NM.law(params)
+    law = nmpc.law(params)
     m = law.model
-    pp = P.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
+    pp = param_sets.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
     ts = simulate(pp, law, samples * m.Ts, lambda t: {"T_drv": 3 * np.sin(2 * math.pi * t), "F_ld": 0 * t,
                                                       "v_veh": 0 * t})  # fmt: skip
-    prob = NM.problem_fn(params)
+    prob = nmpc.problem_fn(params)
     M = np.vstack([ts[n] for n in m.input_names])
     xv, out = law.xc0(), []
     for k in range(M.shape[1]):
@@ -78,8 +78,8 @@ def problems(plant, params, samples: int):
 def wall_10s(plant, params, repeat: int = 3) -> float:
     """Best wall time [s] of a 10 s closed-loop run (the recorded run's input) with the NMPC in the
     compiled loop, after one run that compiles it."""
-    law = NM.law(params)
-    pp = P.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
+    law = nmpc.law(params)
+    pp = param_sets.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
     prof = lambda t: {"T_drv": 3 * np.sin(2 * math.pi * t), "F_ld": 0 * t, "v_veh": 0 * t}  # noqa: E731
     simulate(pp, law, 0.01, prof)
     best = math.inf
@@ -125,11 +125,11 @@ def bench_qp_solvers(params, probs, repeat: int) -> None:
     """The compiled C step with each QP solver of the condensed problem on the same problems:
     time per step, failed checks (each a fallback to the map) and the largest current difference
     to the default solver's [A]. The default (``qp.solver`` in nmpc.toml) should be the fastest."""
-    st = NM.structure(tuple(NM.friction_mask(params.model)))
+    st = nmpc.structure(tuple(nmpc.friction_mask(params.model)))
     Ts, t = 1.0 / params.map.sample_rate, params.tuning
     out = {}
     for solver in ("daqp", "qrqp", "osqp"):
-        R = NM.rti(t.horizon.N, t.horizon.n_sub, Ts, NM.settings(t, solver), st)
+        R = nmpc.rti(t.horizon.N, t.horizon.n_sub, Ts, nmpc.settings(t, solver), st)
         out[solver] = replay_c(R, probs, repeat)
     ref = out[t.qp.solver].y[:, 0]
     print(f"QP solvers, compiled step, N = {t.horizon.N} (default {t.qp.solver}):")
@@ -180,18 +180,18 @@ def bench_dompc(params, probs, N: int, every: int) -> np.ndarray | None:
             import do_mpc
     except ImportError:
         return None
-    st = NM.structure(tuple(NM.friction_mask(params.model)))
-    pk = NM._stage_pack(st)
+    st = nmpc.structure(tuple(nmpc.friction_mask(params.model)))
+    pk = nmpc._stage_pack(st)
     model = do_mpc.model.Model("continuous")
     x = model.set_variable("_x", "x", (6, 1))
     u = model.set_variable("_u", "u", (1, 1))
     q = model.set_variable("_tvp", "q", (pk.n, 1))
-    ns = len(NM.STAGE)
+    ns = len(nmpc.STAGE)
     sk = model.set_variable("_tvp", "s", (ns, 1))  # the stage's reference (T_ref, i_ref)
-    model.set_rhs("x", NM.prediction_rhs(st, x, u, q))
+    model.set_rhs("x", nmpc.prediction_rhs(st, x, u, q))
     v = pk.view(q)
-    T = ca.mtimes(NM.matrix(st, "C_T", v["C_T"]), x[:5])
-    E = ca.mtimes(NM.matrix(st, "C_E", v["C_E"]), x[:5]) + NM.matrix(st, "D_E", v["D_E"]) * u
+    T = ca.mtimes(nmpc.matrix(st, "C_T", v["C_T"]), x[:5])
+    E = ca.mtimes(nmpc.matrix(st, "C_E", v["C_E"]), x[:5]) + nmpc.matrix(st, "D_E", v["D_E"]) * u
     model.set_expression("track", 0.5 * (v["sw"][0] * (T - sk[0])) ** 2
                          + 0.5 * (v["sw"][1] * (u - sk[1])) ** 2)  # fmt: skip
     model.set_expression("E_hi", E - v["V_max"])
@@ -247,9 +247,9 @@ def main() -> None:
     for N in HORIZONS:
         plant, params = build(N)
         probs, fb = problems(plant, params, a.samples)
-        st = NM.structure(tuple(NM.friction_mask(params.model)))
+        st = nmpc.structure(tuple(nmpc.friction_mask(params.model)))
         Ts = 1.0 / params.map.sample_rate
-        R = NM.rti(N, params.tuning.horizon.n_sub, Ts, NM.settings(params.tuning), st)
+        R = nmpc.rti(N, params.tuning.horizon.n_sub, Ts, nmpc.settings(params.tuning), st)
         r = {"python": bench_python(R, probs, a.repeat), "c": bench_c(R, probs, a.repeat)}
         r["ipopt"] = bench_ipopt(R, probs, a.every)
         d = bench_dompc(params, probs, N, a.every)

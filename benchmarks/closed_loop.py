@@ -31,12 +31,12 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import SimOptions
 from controllers import standard_map
 from controllers.standard_map import load_params as load_map
 from plant.ceps import load_params, state_scales
-from studies import scenario as S
+from studies import scenario as sim_scenario
 from studies.runner import closed_loop_for
 
 SCENARIO = "studies/scenarios/sine_steer.toml"
@@ -108,14 +108,20 @@ def main() -> None:
 
 
 def run(args: argparse.Namespace) -> None:
-    sc = S.load(SCENARIO)
+    sc = sim_scenario.load(SCENARIO)
     duration = 2.0 if args.quick else sc.duration
-    plant_p = P.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
+    plant_p = param_sets.replace(
+        load_params(), **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld}
+    )
     ctrl_p = load_map()
-    noisy = [n for n, _, v in P.leaves(plant_p.sensors) if n.split(".")[-1] in ("noise_std", "quant") and v]
+    noisy = [
+        n
+        for n, _, v in param_sets.leaves(plant_p.sensors)
+        if n.split(".")[-1] in ("noise_std", "quant") and v
+    ]
     if noisy:
         raise SystemExit(f"the scipy baseline assumes ideal sensors; these are not: {noisy}")
-    profiles = S.profiles(sc)
+    profiles = sim_scenario.profiles(sc)
     default = (sc.integration.method, sc.integration.rtol)
     configs = _configs(default, args.configs)
     loops, build = {}, {}

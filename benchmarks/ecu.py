@@ -37,16 +37,13 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import ecu
-from ceps_ctrl import export_c as EC
-from ceps_ctrl import export_host as EH
-from ceps_ctrl import params as P
+from ceps_ctrl import ecu, export_c, export_host
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.params import array_param, choice, int_param, names, param
 from ceps_ctrl.rti import SOLVERS
 from plant.ceps import load_params
-from studies import external_loop as XL
-from studies import sequences as S
-from studies.compare import compare as C
+from studies import external_loop, sequences
+from studies.compare import compare
 from studies.export import designed_law, law_names
 
 SETTINGS = Path(__file__).with_name("ecu.toml")
@@ -88,16 +85,16 @@ def _rel(Y: np.ndarray, R: np.ndarray) -> float:
 
 def on_core(law: Any, name: str, seqs: dict[str, Any], folder: Path, steps: int | None) -> dict[str, Any]:
     """Footprint, stack, instructions and the match of one law's single export on the emulated core."""
-    c = EC.export_law(law.model, law.params, law.xc0(), name, "single", title=f"{name} (ECU check)")
+    c = export_c.export_law(law.model, law.params, law.xc0(), name, "single", title=f"{name} (ECU check)")
     t0 = time.perf_counter()
     build = ecu.compile_law(c, folder / "arm")
     t_build = time.perf_counter() - t0
     fp = ecu.footprint(c, build)
     static, outside = ecu.stack_depth(c, build)
-    host = EH.build(c, folder / "host")
+    host = export_host.build(c, folder / "host")
     worst, median, stack, diff, failed = 0.0, [], 0, 0.0, 0
-    for seq in S.NAMES:
-        U = np.float32(S.inputs(seqs[seq], law.model.input_names)[:steps]).astype(float)
+    for seq in sequences.NAMES:
+        U = np.float32(sequences.inputs(seqs[seq], law.model.input_names)[:steps]).astype(float)
         r = ecu.run(c, build, U, timeout=3600)
         ok = r.status == 0
         failed += int((~ok).sum())
@@ -105,7 +102,7 @@ def on_core(law: Any, name: str, seqs: dict[str, Any], folder: Path, steps: int 
         median.append(float(np.median(r.instructions)))
         stack = max(stack, r.stack)
         # compared up to the first step that failed on either side (a failed QP stops the step)
-        Yh = EH.replay(host, c, U, partial=True)
+        Yh = export_host.replay(host, c, U, partial=True)
         n_ok = min(len(Yh), int(np.argmin(ok)) if not ok.all() else len(U))
         if n_ok:
             diff = max(diff, _rel(r.y[:n_ok], Yh[:n_ok]))
@@ -116,13 +113,15 @@ def on_core(law: Any, name: str, seqs: dict[str, Any], folder: Path, steps: int 
     }  # fmt: skip
 
 
-def in_loop(law: Any, name: str, fmu: XL.PlantFMU, refs: dict[str, float], folder: Path) -> dict[str, Any]:
+def in_loop(
+    law: Any, name: str, fmu: external_loop.PlantFMU, refs: dict[str, float], folder: Path
+) -> dict[str, Any]:
     """Double and single build in the closed loop: removed shares, limit cycle, current difference."""
     out = {}
     for prec in ("double", "single"):
-        c = EC.export_law(law.model, law.params, law.xc0(), name, prec)
-        st = EH.Stepper(EH.build(c, folder / f"loop_{prec}"), c)
-        out[prec] = XL.check(fmu, st, law.model.input_names, law.model.Ts, refs)
+        c = export_c.export_law(law.model, law.params, law.xc0(), name, prec)
+        st = export_host.Stepper(export_host.build(c, folder / f"loop_{prec}"), c)
+        out[prec] = external_loop.check(fmu, st, law.model.input_names, law.model.Ts, refs)
     d, s = out["double"], out["single"]
     return {
         "removed_double": d.removed, "removed_single": s.removed, "limit_cycle_single": s.limit_cycle,
@@ -132,7 +131,7 @@ def in_loop(law: Any, name: str, fmu: XL.PlantFMU, refs: dict[str, float], folde
 
 def with_tuning(law: Any, **changes: Any) -> Any:
     """``law`` with dotted changes of its parameter set (e.g. the NMPC's horizon)."""
-    return dataclasses.replace(law, params=P.replace(law.params, **changes))
+    return dataclasses.replace(law, params=param_sets.replace(law.params, **changes))
 
 
 def main() -> int:
@@ -143,15 +142,15 @@ def main() -> int:
     if reason:
         print(f"error: {reason}", file=sys.stderr)
         return 2
-    st = P.load_toml(Settings, SETTINGS)
+    st = param_sets.load_toml(Settings, SETTINGS)
     laws = [n for n in st.laws if not args.laws or n in args.laws.split(",")]
-    csc = P.load_toml(C.CompareScenario, XL.COMPARE)
+    csc = param_sets.load_toml(compare.CompareScenario, external_loop.COMPARE)
     ideal = load_params()
-    plant = C.with_noise(ideal, csc.sensors)
+    plant = compare.with_noise(ideal, csc.sensors)
     tmp = tempfile.TemporaryDirectory(prefix="ceps-ecu-")
     root = Path(tmp.name)
-    fmu = XL.PlantFMU(ideal)
-    refs = XL.references(ideal)
+    fmu = external_loop.PlantFMU(ideal)
+    refs = external_loop.references(ideal)
     rows: dict[str, dict[str, Any]] = {}
     mpc_rows: list[dict[str, Any]] = []
     t_start = time.perf_counter()
@@ -159,7 +158,7 @@ def main() -> int:
         print(f"[{time.perf_counter() - t_start:.0f} s] {name}: design ...", file=sys.stderr, flush=True)
         law = designed_law(name, plant)
         if name == st.mpc:
-            seqs = S.record(plant, law)  # the designed law's own loop (as the comparison runs it)
+            seqs = sequences.record(plant, law)  # the designed law's own loop (as the comparison runs it)
             law = with_tuning(law, **{"tuning.qp.solver": st.mpc_tuning.solver})
             chosen = None
             for N in (int(h) for h in st.horizons):
@@ -189,7 +188,7 @@ def main() -> int:
                 r["bound_at_cap"] = r["instr_worst"] + (cap - 1) * per_iter
                 r.update(in_loop(lawN, name, fmu, refs, root / f"{name}{N}loop"))
             continue
-        seqs = S.record(plant, law)
+        seqs = sequences.record(plant, law)
         print(f"[{time.perf_counter() - t_start:.0f} s] {name}: on the core ...", file=sys.stderr, flush=True)
         r = on_core(law, name, seqs, root / name, None)
         r.update(in_loop(law, name, fmu, refs, root / f"{name}loop"))

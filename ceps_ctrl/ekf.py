@@ -35,7 +35,7 @@ from typing import Any
 
 import casadi as ca
 
-from ceps_ctrl import params as P_
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import SignalError
 from ceps_ctrl.model import Model, Signal
 from ceps_ctrl.sparse_lu import factor
@@ -139,7 +139,7 @@ class ExtendedKalman:
         K = ca.horzcat(*[s_lu.solve(HP[:, j]) for j in range(n)]).T
         xc = xa + ca.mtimes(K, y - hy)
         if self.bounds is not None:
-            lims = self.bounds(P_.symbolic(m.param_cls, p))
+            lims = self.bounds(param_sets.symbolic(m.param_cls, p))
             xc = ca.vertcat(*[
                 ca.fmin(ca.fmax(xc[i], lims[n][0]), lims[n][1]) if n in lims else xc[i]
                 for i, n in enumerate(self.state_names)

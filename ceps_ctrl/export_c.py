@@ -45,7 +45,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.codegen import SOLVER_LIBRARIES
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.model import DiscreteModel, Signal
@@ -244,7 +244,7 @@ def export_law(
         raise CepsError(f"{name}: initial state has {xc0.size} entries, the model {len(model.states)} states")
     for kind, sigs in (("input", model.inputs), ("output", model.outputs), ("state", model.states)):
         _check_unique(kind, [s.name for s in sigs])
-    specs = P.float_leaves(type(params), params)
+    specs = param_sets.float_leaves(type(params), params)
     if parameters == "struct":
         _check_unique("parameter", [n for n, _ in specs])
     fname = f"{name}_F"

@@ -38,7 +38,7 @@ from xml.sax.saxutils import quoteattr
 import casadi as ca
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import Channel, ClosedLoop, SimOptions
 from ceps_ctrl.codegen import compiled_with_driver, solver_libraries
 from ceps_ctrl.errors import CepsError
@@ -335,4 +335,4 @@ def _model_description(
 
 def parameter_specs(params: Any) -> list[tuple[str, Any]]:
     """``(name, Spec)`` of each float leaf of a parameter object (its vector's order)."""
-    return P.float_leaves(type(params), params)
+    return param_sets.float_leaves(type(params), params)

@@ -18,7 +18,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import SignalError
 
 
@@ -119,7 +119,7 @@ class _NamedSignals:
         """The parameter vector of ``params`` in the model's order."""
         if not isinstance(params, self.param_cls):
             raise TypeError(f"expected {self.param_cls.__name__}, got {type(params).__name__}")
-        return np.asarray(P.flatten(params), dtype=float)
+        return np.asarray(param_sets.flatten(params), dtype=float)
 
 
 class Model(_NamedSignals):
@@ -160,7 +160,7 @@ class Model(_NamedSignals):
             names = _names(sigs)
             if len(set(names)) != len(names):
                 raise ValueError(f"duplicate {kind} names in {name}")
-        self.param_names = [n for n, _ in P.float_leaves(param_cls, concrete)]
+        self.param_names = [n for n, _ in param_sets.float_leaves(param_cls, concrete)]
         self._build()
 
     # -- construction -------------------------------------------------------
@@ -169,7 +169,9 @@ class Model(_NamedSignals):
         u = ca.SX.sym("u", len(self.inputs))
         p = ca.SX.sym("p", len(self.param_names))
         xdot, y = self.equations(
-            self._vars("state", x), self._vars("input", u), P.symbolic(self.param_cls, p, self._concrete)
+            self._vars("state", x),
+            self._vars("input", u),
+            param_sets.symbolic(self.param_cls, p, self._concrete),
         )
         self._check_keys("state derivative", xdot, self.state_names)
         self._check_keys("output", y, self.output_names)
@@ -221,7 +223,13 @@ class Model(_NamedSignals):
         return self._abcd
 
     def integrator(
-        self, name: str, t0: float, t_out: Sequence[float], scale: np.ndarray, rtol: float, atol: float,
+        self,
+        name: str,
+        t0: float,
+        t_out: Sequence[float],
+        scale: np.ndarray,
+        rtol: float,
+        atol: float,
         max_steps: int = 200000,
     ) -> ca.Function:
         """CVODES (BDF, variable order, Newton with the exact Jacobian) over the output grid ``t_out`` [s]
@@ -307,13 +315,13 @@ class DiscreteModel(_NamedSignals):
             if n not in [s.name for s in self.states]:
                 raise ValueError(f"{name}: frozen state {n!r} is not a state")
         self.structure = dict(structure or {})
-        self.param_names = [n for n, _ in P.float_leaves(param_cls, concrete)]
+        self.param_names = [n for n, _ in param_sets.float_leaves(param_cls, concrete)]
         xc = ca.SX.sym("xc", len(self.states))
         u = ca.SX.sym("m", len(self.inputs))
         p = ca.SX.sym("pc", len(self.param_names))
         xv = Vars({s.name: xc[i] for i, s in enumerate(self.states)}, "controller state")
         uv = Vars({s.name: u[i] for i, s in enumerate(self.inputs)}, "controller input")
-        nxt, y = update(xv, uv, P.symbolic(param_cls, p, concrete))
+        nxt, y = update(xv, uv, param_sets.symbolic(param_cls, p, concrete))
         Model._check_keys("next state", nxt, _names(self.states))
         Model._check_keys("output", y, _names(self.outputs))
         self.F = ca.Function(

@@ -213,13 +213,13 @@ class Release:
 def release(p: Any, law: Any, chk: ReturnCheck, v: float, T_hold: float, spring: bool = False) -> Release:
     """The law released from ``T_hold`` [N m] on the check's design model carrying the vehicle at
     speed ``v`` [m/s], or (``spring``) on the rack spring ``k_ld`` at standstill (module docstring)."""
-    from ceps_ctrl import params as P
+    from ceps_ctrl import params as param_sets
     from ceps_ctrl.closed_loop import SimOptions, cached_loop
     from plant.ceps import design_model, state_scales
     from plant.sensors import channels
 
     m = design_model(chk.model, "torque", "lag", "spring" if spring else "vehicle")
-    pp = P.replace(p, **{"rack_port.k_ld": chk.k_ld, "rack_port.c_ld": 0.0}) if spring else p
+    pp = param_sets.replace(p, **{"rack_port.k_ld": chk.k_ld, "rack_port.c_ld": 0.0}) if spring else p
     cl = cached_loop(m, law.model, channels(pp), SimOptions(rtol=1e-4))
 
     def T_drv(t: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.model import DiscreteModel, Signal
 
 SENSOR_CHANNELS = (
@@ -112,7 +112,7 @@ class Tuning:
 
     def load(self, path: str | Path | None = None) -> Any:
         """The tuning in ``path`` (the shipped file when None); every bad key named."""
-        return P.load_toml(self.cls, path or self.default_path())
+        return param_sets.load_toml(self.cls, path or self.default_path())
 
 
 @dataclass(frozen=True)
@@ -167,7 +167,7 @@ class LawSpec:
 
     def load(self, path: str | Path, name: str | None = None) -> AssistLaw:
         """The law with the parameter set in the TOML file ``path`` (as ``design`` writes it)."""
-        return self.law(P.load_toml(self.param_cls, path), name)
+        return self.law(param_sets.load_toml(self.param_cls, path), name)
 
     def kappa(self, params: Any) -> float | None:
         """The share of the friction compensated [1], or None when the law has none."""
@@ -245,5 +245,5 @@ class AssistLaw:
             "name": self.name,
             "kind": self.kind,
             "model": self.model.name,
-            "params": P.describe(self.params),
+            "params": param_sets.describe(self.params),
         }

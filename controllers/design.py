@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ceps_ctrl import oscillation
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.params import array_param, choice, int_param, param
 from controllers.active_damping import ReturnCheck
 from controllers.base import AssistLaw
@@ -152,7 +152,7 @@ def default_options_path() -> Path:
 
 def load_options(path: str | Path | None = None) -> DesignOptions:
     """The design bench in ``path`` (the shipped ``design.toml`` when None)."""
-    return P.load_toml(DesignOptions, path or default_options_path())
+    return param_sets.load_toml(DesignOptions, path or default_options_path())
 
 
 def tuning_path(law: str) -> Callable[[], Path]:
@@ -264,10 +264,9 @@ def all_margins(p: CepsParams, law: AssistLaw, pts: DesignPoints) -> list[dict[s
 
 def worst_of(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The worst of :func:`all_margins`' rows: phase margin, gain margin, disk margin, all stable."""
-    import math as _m
-
+    import math as math_mod
     ok = [r for r in rows if "pm_deg" in r]
-    pick = lambda k: min((float(r[k]) for r in ok), default=_m.nan)  # noqa: E731
+    pick = lambda k: min((float(r[k]) for r in ok), default=math_mod.nan)  # noqa: E731
     return {"pm_min_deg": pick("pm_deg"), "gm_min_db": pick("gm_db"), "disk_alpha_min": pick("disk_alpha"),
             "all_stable": all(r.get("stable", False) for r in rows)}  # fmt: skip
 
@@ -398,7 +397,7 @@ def design_model_run(
     from plant.sensors import channels
 
     m = design_model(chk.model, "torque", "lag")
-    pp = P.replace(p, **{"rack_port.k_ld": chk.k_ld})
+    pp = param_sets.replace(p, **{"rack_port.k_ld": chk.k_ld})
     cl = cached_loop(m, law.model, channels(pp), SimOptions(rtol=1e-4))
     return cl.run(
         duration,
@@ -476,7 +475,7 @@ def safer_tuning(
     tried = []
     for _ in range(opts.safer.steps):
         k *= opts.safer.factor
-        law = spec.law(P.replace(d.params, **{spec.compensation: k}), d.law.name)
+        law = spec.law(param_sets.replace(d.params, **{spec.compensation: k}), d.law.name)
         ok = bool(holds(law))
         tried.append({"kappa": k, "holds": ok})
         if ok:

@@ -31,12 +31,11 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import param
-from controllers import active_damping, degrade, estimator, friction_ff, production
+from controllers import active_damping, degrade, estimator, friction_ff, production, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, Estimate, LawSpec, Tuning
 from controllers.estimator import EKFNoise, EstimatorDesign, MonitorDesign, MonitorModel
 from controllers.production import Compensators, production_terms
@@ -53,7 +52,7 @@ class EKFCompensation:
 
 @dataclass(frozen=True)
 class EKFParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     compensators: Compensators
     model: CepsParams
     noise: EKFNoise
@@ -73,22 +72,22 @@ class EKFTuning:
     monitor: MonitorDesign
 
 
-STATES = (
-    production.STATES
-    + degrade.STATES
-    + SM.SLEW
-)
+STATES = production.STATES + degrade.STATES + standard_map.SLEW
 INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in estimator.SENSORS)
-OUTPUTS = friction_ff.OUTPUTS + (
-    Signal("T_f_hat", "N*m", "estimated column friction"),
-    Signal("F_r_hat", "N", "estimated rack force"),
-    Signal("omega_c_hat", "rad/s", "estimated column speed"),
-    Signal("theta_c_hat", "rad", "estimated column angle"),
-    Signal("nis", "1", "normalised innovation squared of the estimator"),
-    Signal("r_sample", "1", "the monitor's statistic of this sample"),
-    Signal("i_law", "A", "the law's current before the blend to the map"),
-    Signal("i_map", "A", "the standard map's current"),
-) + degrade.OUTPUTS
+OUTPUTS = (
+    friction_ff.OUTPUTS
+    + (
+        Signal("T_f_hat", "N*m", "estimated column friction"),
+        Signal("F_r_hat", "N", "estimated rack force"),
+        Signal("omega_c_hat", "rad/s", "estimated column speed"),
+        Signal("theta_c_hat", "rad", "estimated column angle"),
+        Signal("nis", "1", "normalised innovation squared of the estimator"),
+        Signal("r_sample", "1", "the monitor's statistic of this sample"),
+        Signal("i_law", "A", "the law's current before the blend to the map"),
+        Signal("i_map", "A", "the standard map's current"),
+    )
+    + degrade.OUTPUTS
+)
 
 
 def update(xc: Vars, m: Vars, p: EKFParams, Ts: float) -> tuple[dict, dict]:
@@ -96,11 +95,11 @@ def update(xc: Vars, m: Vars, p: EKFParams, Ts: float) -> tuple[dict, dict]:
     t = production_terms(xc, m, p.map, p.compensators)
     est = estimator.correct(xc, m, p.model, p.noise, Ts)
     T_fc = p.compensation.kappa * est.T_f
-    i_law = SM.command(t.T_column + T_fc, p.map)["i_tgt"]
-    i_map = SM.command(t.map.T_boost + t.map.T_damp, p.map)["i_tgt"]
+    i_law = standard_map.command(t.T_column + T_fc, p.map)["i_tgt"]
+    i_map = standard_map.command(t.map.T_boost + t.map.T_damp, p.map)["i_tgt"]
     r = estimator.monitor_statistic(est, m, p.monitor, p.model.torsion_bar.k_tb)
     deg, deg_out, i_blend = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, p.map.di_max, Ts)
-    cmd, sent = SM.slewed({"i_tgt": i_blend}, xc, p.map)
+    cmd, sent = standard_map.slewed({"i_tgt": i_blend}, xc, p.map)
     i_tgt = cmd["i_tgt"]
     nxt = {**t.nxt, **deg, **sent, **estimator.predict(est, m, i_tgt, p.noise)}
     out = {
@@ -122,7 +121,7 @@ def ekf_law(params: EKFParams) -> DiscreteModel:
         param_cls=EKFParams,
         update=partial(update, Ts=Ts),
         Ts=Ts,
-        structure={"table": repr(P.array_shape(params.map.boost.T_assist)), "Ts": repr(Ts)},
+        structure={"table": repr(param_sets.array_shape(params.map.boost.T_assist)), "Ts": repr(Ts)},
         concrete=params,
         frozen=tuple(estimator.covariance_names(Ts)),
     )
@@ -134,7 +133,10 @@ def initial_state(params: EKFParams) -> dict[str, float]:
 
 
 def design(
-    p: Any, bench: bench_design.DesignOptions, tuning: EKFTuning, base: SM.StandardMapParams | None = None
+    p: Any,
+    bench: bench_design.DesignOptions,
+    tuning: EKFTuning,
+    base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """EKF friction compensation on the design model (module docstring)."""
     prod = production.design(p, bench, None, base)
@@ -155,8 +157,10 @@ def design(
             the_law.params.compensation.kappa, "1", bench_design.kappa_source(tuning.kappa, tried)
         ),
     }
-    own = ("controllers/params/ekf.toml (kappa; the estimator's noise from the sensors and model errors; "
-           "the monitor's quantile and blend time)")
+    own = (
+        "controllers/params/ekf.toml (kappa; the estimator's noise from the sensors and model errors; "
+        "the monitor's quantile and blend time)"
+    )
     d = bench_design.Design(the_law, the_law.params, {"law": "ekf", "gains": gains, "tunings_tried": tried,
                                                           "tuned_on": bench_design.tuned_on(own),
                                                           "margins": s})  # fmt: skip

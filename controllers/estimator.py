@@ -37,7 +37,7 @@ from typing import Any
 
 import casadi as ca
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.ekf import ExtendedKalman, full
 from ceps_ctrl.model import Signal, Vars
 from ceps_ctrl.params import param
@@ -144,7 +144,7 @@ def noise_vectors(ek: ExtendedKalman, nz: EKFNoise) -> tuple[list[Any], list[Any
 
 def model_params(p: CepsParams) -> CepsParams:
     """The estimator's plant parameters: ``p`` without the rack port's spring and damper."""
-    return P.replace(p, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0})
+    return param_sets.replace(p, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0})
 
 
 def design_noise(p: CepsParams, mp: StandardMapParams, d: EstimatorDesign) -> EKFNoise:
@@ -311,7 +311,7 @@ def correct(xc: Vars, m: Vars, model: CepsParams, nz: EKFNoise, Ts: float) -> Es
     ek = ekf(Ts)
     xa = ca.vertcat(*[xc[n] for n in mean_names(Ts)])
     Pu = ca.vertcat(*[xc[n] for n in covariance_names(Ts)])
-    pv = ca.vertcat(*P.flatten(model))
+    pv = ca.vertcat(*param_sets.flatten(model))
     r, _ = noise_vectors(ek, nz)
     u = _known(ek, m, 0.0)  # the measured outputs do not depend on the current target
     y = ca.vertcat(m.theta_m_s, m.i_m_s)

@@ -33,9 +33,8 @@ from ceps_ctrl import ops
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, param
 from ceps_ctrl.smooth import sat
-from controllers import active_damping, production
+from controllers import active_damping, production, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import AssistLaw, LawSpec, Tuning
 from controllers.production import Compensators, production_terms
 from plant import lumped_column
@@ -54,7 +53,7 @@ class StaticCompensation:
 
 @dataclass(frozen=True)
 class StaticFFParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     compensators: Compensators
     friction: ColumnFriction
     compensation: StaticCompensation
@@ -92,18 +91,24 @@ def update(xc: Vars, m: Vars, p: StaticFFParams) -> tuple[dict, dict]:
     T_rest = t.T_column + c.kappa * (s * lumped_column.stribeck(w, f) + f.b * w)
     T_a = sat(lumped_column.transmitted_torque(T_rest, s, w, c.kappa, f.gear, eps), -p.map.T_max, p.map.T_max)
     T_fc = c.kappa * lumped_column.steady_torque(w, T_a, f, eps, s)
-    out = {**SM.command(t.T_column + T_fc, p.map), **production.term_outputs(t), "T_fc": T_fc}
-    out, sent = SM.slewed(out, xc, p.map)
+    out = {**standard_map.command(t.T_column + T_fc, p.map), **production.term_outputs(t), "T_fc": T_fc}
+    out, sent = standard_map.slewed(out, xc, p.map)
     return {**t.nxt, **sent}, out
 
 
 def static_ff(params: StaticFFParams) -> DiscreteModel:
-    return SM.map_law_model(
-        "static_ff", production.STATES + SM.SLEW, OUTPUTS, StaticFFParams, update, params.map, params
+    return standard_map.map_law_model(
+        "static_ff",
+        production.STATES + standard_map.SLEW,
+        OUTPUTS,
+        StaticFFParams,
+        update,
+        params.map,
+        params,
     )
 
 
-def speed_noise(p: Any, mp: SM.StandardMapParams) -> float:
+def speed_noise(p: Any, mp: standard_map.StandardMapParams) -> float:
     """Column-speed noise of the map's filtered motor-angle difference [rad/s] (1 sigma).
 
     White angle noise ``sigma`` (noise plus quantisation ``q^2 / 12``) differenced over
@@ -114,12 +119,15 @@ def speed_noise(p: Any, mp: SM.StandardMapParams) -> float:
     s = p.sensors.theta_m
     sigma2 = s.noise_std**2 + s.quant**2 / 12.0
     Ts = 1.0 / mp.sample_rate
-    lam = SM.first_order_gain(mp.damping.f_lp, Ts)
+    lam = standard_map.first_order_gain(mp.damping.f_lp, Ts)
     return math.sqrt(2.0 * sigma2 / Ts**2 * lam / (2.0 - lam)) / mp.n_w
 
 
 def design(
-    p: Any, bench: bench_design.DesignOptions, tuning: StaticTuning, base: SM.StandardMapParams | None = None
+    p: Any,
+    bench: bench_design.DesignOptions,
+    tuning: StaticTuning,
+    base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """Static Coulomb/Stribeck/load feedforward (module docstring)."""
     prod = production.design(p, bench, None, base)
@@ -167,7 +175,7 @@ SPEC = LawSpec(
     param_cls=StaticFFParams,
     build=static_ff,
     design=design,
-    sensors=tuple(s.name for s in SM.INPUTS),
+    sensors=tuple(s.name for s in standard_map.INPUTS),
     tuning=Tuning(StaticTuning, bench_design.tuning_path("static")),
     compensation="compensation.kappa",
 )

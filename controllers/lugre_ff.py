@@ -33,16 +33,19 @@ from typing import Any
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, param
 from ceps_ctrl.smooth import sat
-from controllers import active_damping, friction_ff, production
+from controllers import active_damping, friction_ff, production, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import AssistLaw, Convergence, LawSpec, Tuning
 from controllers.production import Compensators, production_terms
 from plant import lumped_column
 from plant.friction import scale_friction
 from plant.lumped_column import ColumnFriction, Presliding
 
-STATES = production.STATES + (Signal("z", "rad", "observed lumped bristle state at the column"),) + SM.SLEW
+STATES = (
+    production.STATES
+    + (Signal("z", "rad", "observed lumped bristle state at the column"),)
+    + standard_map.SLEW
+)
 OUTPUTS = friction_ff.OUTPUTS + (Signal("T_f_hat", "N*m", "observed column friction"),)
 
 
@@ -56,7 +59,7 @@ class LuGreCompensation:
 
 @dataclass(frozen=True)
 class LuGreParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     compensators: Compensators
     friction: ColumnFriction
     presliding: Presliding
@@ -96,12 +99,12 @@ def update(xc: Vars, m: Vars, p: LuGreParams) -> tuple[dict, dict]:
     T_f = observed_friction(z_next, (z_next - xc.z) / Ts, w, t.T_column, f, pre, c, p.map)
     T_fc = c.kappa * T_f
     out = {
-        **SM.command(t.T_column + T_fc, p.map),
+        **standard_map.command(t.T_column + T_fc, p.map),
         **production.term_outputs(t),
         "T_fc": T_fc,
         "T_f_hat": T_f,
     }
-    out, sent = SM.slewed(out, xc, p.map)
+    out, sent = standard_map.slewed(out, xc, p.map)
     return {**t.nxt, "z": z_next, **sent}, out
 
 
@@ -113,7 +116,7 @@ def observed_friction(
     f: ColumnFriction,
     pre: Presliding,
     c: LuGreCompensation,
-    mp: SM.StandardMapParams,
+    mp: standard_map.StandardMapParams,
 ) -> Any:
     """``T_f`` [N m] of the bristle state ``z`` [rad] moving at ``z_rate`` [rad/s] at the column speed
     ``w`` [rad/s] (module docstring), the worm's load part at the torque the motor transmits with the
@@ -126,7 +129,7 @@ def observed_friction(
 
 
 def lugre_ff(params: LuGreParams) -> DiscreteModel:
-    return SM.map_law_model("lugre_ff", STATES, OUTPUTS, LuGreParams, update, params.map, params)
+    return standard_map.map_law_model("lugre_ff", STATES, OUTPUTS, LuGreParams, update, params.map, params)
 
 
 def presliding_search(
@@ -198,7 +201,10 @@ def presliding_gains(
 
 
 def design(
-    p: Any, bench: bench_design.DesignOptions, tuning: LuGreTuning, base: SM.StandardMapParams | None = None
+    p: Any,
+    bench: bench_design.DesignOptions,
+    tuning: LuGreTuning,
+    base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """Open-loop LuGre compensation (module docstring)."""
     prod = production.design(p, bench, None, base)
@@ -251,7 +257,7 @@ SPEC = LawSpec(
     param_cls=LuGreParams,
     build=lugre_ff,
     design=design,
-    sensors=tuple(s.name for s in SM.INPUTS),
+    sensors=tuple(s.name for s in standard_map.INPUTS),
     tuning=Tuning(LuGreTuning, bench_design.tuning_path("lugre-ff")),
     convergence=Convergence(wrong_bristle, "T_f_hat", friction_tolerance),
     compensation="compensation.kappa",

@@ -83,12 +83,11 @@ from typing import Any
 import numpy as np
 
 from ceps_ctrl import ops
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import int_param, param
-from controllers import active_damping, degrade, lugre_ff, production
+from controllers import active_damping, degrade, lugre_ff, production, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, Convergence, LawSpec, Tuning
 from controllers.lugre_ff import LuGreCompensation, LuGreTuning
 from controllers.production import Compensators, production_terms
@@ -107,7 +106,7 @@ STATES = (
         Signal("T_f_prev", "N*m", "the last sample's observed friction"),
     )
     + degrade.STATES
-    + SM.SLEW
+    + standard_map.SLEW
 )
 OUTPUTS = (
     lugre_ff.OUTPUTS
@@ -135,7 +134,7 @@ class Correction:
 
 @dataclass(frozen=True)
 class ObserverParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     compensators: Compensators
     friction: ColumnFriction
     presliding: Presliding
@@ -185,7 +184,7 @@ def residual(xc: Vars, m: Vars, t: production.ProductionTerms, p: ObserverParams
     """``(T_r[k+1], e)`` [N m]: the low-passed torque balance and the error signal (module docstring)."""
     mp, c = p.map, p.correction
     Ts = 1.0 / mp.sample_rate
-    l_r = SM.first_order_gain(p.compensators.inertia.f_acc, Ts)
+    l_r = standard_map.first_order_gain(p.compensators.inertia.f_acc, Ts)
     T_a = mp.n_w * mp.k_t * m.i_m_s
     T_r = xc.T_r + l_r * (m.T_tb_s + T_a - xc.T_f_prev - xc.T_r)
     a = t.nxt["alpha_f"] / mp.n_w
@@ -205,8 +204,8 @@ def update(xc: Vars, m: Vars, p: ObserverParams) -> tuple[dict, dict]:
     z_next = ops.fmin(ops.fmax(z_model + c.k_z * Ts * e, -z_max), z_max)
     T_f = lugre_ff.observed_friction(z_next, (z_next - xc.z) / Ts, w, t.T_column, f, pre, comp, mp)
     T_fc = comp.kappa * T_f
-    cmd = SM.command(t.T_column + T_fc, mp)
-    i_map = SM.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
+    cmd = standard_map.command(t.T_column + T_fc, mp)
+    i_map = standard_map.command(t.map.T_boost + t.map.T_damp, mp)["i_tgt"]
     e_tw = m.T_tb_s - c.k_tb * (m.theta_sw_s - m.theta_m_s / mp.n_w)
     r = (e / c.e_max) ** 2 + (e_tw / c.e_tw_max) ** 2
     d_next, d_out, i_tgt = degrade.step(xc, r, 0.0, cmd["i_tgt"], i_map, p.fallback, mp.di_max, Ts)
@@ -214,7 +213,7 @@ def update(xc: Vars, m: Vars, p: ObserverParams) -> tuple[dict, dict]:
         "i_tgt": i_tgt, "T_assist": cmd["T_assist"], **production.term_outputs(t), "T_fc": T_fc,
         "T_f_hat": T_f, "e_obs": e, "e_twist": e_tw, "T_L_hat": T_L, "i_law": cmd["i_tgt"], **d_out,
     }  # fmt: skip
-    out, sent = SM.slewed(out, xc, mp)
+    out, sent = standard_map.slewed(out, xc, mp)
     return {**t.nxt, "z": z_next, "T_r": T_r, "T_L": T_L, "T_f_prev": T_f, **d_next, **sent}, out
 
 
@@ -227,7 +226,7 @@ def lugre_observer(params: ObserverParams) -> DiscreteModel:
         param_cls=ObserverParams,
         update=update,
         Ts=1.0 / params.map.sample_rate,
-        structure={"table": repr(P.array_shape(params.map.boost.T_assist))},
+        structure={"table": repr(param_sets.array_shape(params.map.boost.T_assist))},
         concrete=params,
     )
 
@@ -295,7 +294,7 @@ def windup(p: Any, T: float) -> float:
     return T / k_mesh + T / (p.motor_coupling.k * w.n_w**2)
 
 
-def twist_bound(p: Any, mp: SM.StandardMapParams) -> float:
+def twist_bound(p: Any, mp: standard_map.StandardMapParams) -> float:
     """The twist residual's uncertainty [N m]: ``k_tb`` times the steering-angle sensor's step (its
     quantisation, or four noise sigmas when it has none) plus the wind-up at the assist limit
     ``T_max`` (:func:`windup`)."""
@@ -314,7 +313,7 @@ def windowed_rms(e: np.ndarray, fb: degrade.Fallback, Ts: float) -> float:
     return math.sqrt(peak)
 
 
-def assist_limit_torque(mp: SM.StandardMapParams) -> float:
+def assist_limit_torque(mp: standard_map.StandardMapParams) -> float:
     """The smallest torsion-bar torque [N m] at which the map's boost reaches ``T_max`` at standstill
     (a breakpoint of the boost table's first row)."""
     at_limit = [T for T, B in zip(mp.boost.T_tb, mp.boost.T_assist[0], strict=True) if B >= mp.T_max]
@@ -350,7 +349,7 @@ def design(
     p: Any,
     bench: bench_design.DesignOptions,
     tuning: ObserverTuning,
-    base: SM.StandardMapParams | None = None,
+    base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """The corrected LuGre observer compensation (module docstring)."""
     prod = production.design(p, bench, None, base)

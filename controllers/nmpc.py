@@ -76,14 +76,13 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import choice, int_param, param
 from ceps_ctrl.rti import RTI, SOLVERS, QPSettings, split_step
-from controllers import degrade, estimator
+from controllers import degrade, estimator, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import SENSOR_CHANNELS, AssistLaw, Counter, Estimate, LawSpec, Tuning
 from controllers.estimator import EKFNoise, EstimatorDesign, MonitorDesign, MonitorModel
 from plant import lumped_column
@@ -138,7 +137,9 @@ class Estimation:
     )
     kappa_pred: float = param("1", "share of the lumped friction the prediction applies", ge=0, le=1.5)
     zeta: float = param(
-        "1", "damping ratio of the lumped element's presliding spring on the column inertia", ge=0,
+        "1",
+        "damping ratio of the lumped element's presliding spring on the column inertia",
+        ge=0,
         typical=(0.1, 2.0),
     )
 
@@ -164,7 +165,7 @@ class NMPCTuning:
 
 @dataclass(frozen=True)
 class NMPCParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     model: CepsParams
     noise: EKFNoise
     friction: ColumnFriction
@@ -180,7 +181,7 @@ def default_tuning_path() -> Path:
 
 def load_tuning(path: str | Path | None = None) -> NMPCTuning:
     """The NMPC tuning from ``path`` (the shipped ``nmpc.toml`` when None); bad keys name themselves."""
-    return P.load_toml(NMPCTuning, path or default_tuning_path())
+    return param_sets.load_toml(NMPCTuning, path or default_tuning_path())
 
 
 def settings(t: NMPCTuning, solver: str | None = None) -> QPSettings:
@@ -243,7 +244,7 @@ def _linear_fn(mask: tuple[float, ...]) -> ca.Function:
     D_E = ca.jacobian(yE, u)[:, m.index("input", "i_tgt")]
     at = ca.Function("at", [x, u, pv, k], [A, B, C_T, C_E, D_E])
     outs = list(at(ca.DM.zeros(m.nx), ca.DM.zeros(m.nu), pv, k))
-    ps = P.symbolic(CepsParams, pf)
+    ps = param_sets.symbolic(CepsParams, pf)
     r = m.mechanism.ratios(ps)
     extra = [r["r"], r["m"], ps.motor.k_t, ps.torsion_bar.k_tb, ps.torsion_bar.c_tb, ps.steering_wheel.J_sw]
     outs = list(outs) + [ca.SX(e) for e in extra]
@@ -402,8 +403,16 @@ def rti(N: int, n_sub: int, Ts: float, qs: QPSettings, st: Structure) -> RTI:
 
 # ------------------------------------------------------------------------- reference
 def reference_trajectory(
-    R: RTI, st: Structure, mp: SM.StandardMapParams, x0: Any, q_ref: Any, mt: SM.MapTerms, v_veh: Any,
-    T_f: Any, kappa_ff: Any, r_m: Any,
+    R: RTI,
+    st: Structure,
+    mp: standard_map.StandardMapParams,
+    x0: Any,
+    q_ref: Any,
+    mt: standard_map.MapTerms,
+    v_veh: Any,
+    T_f: Any,
+    kappa_ff: Any,
+    r_m: Any,
 ) -> tuple[Any, Any]:
     """The frictionless reference system over the horizon: ``(S, i_ref_0)``.
 
@@ -426,10 +435,10 @@ def reference_trajectory(
     for k in range(R.N):
         if k > 0:  # T_k: the torque of this stage's state, the last stage's T_ref
             sensed = Vars({"T_tb_s": T_k, "theta_m_s": r_m * x[2], "v_veh_s": v_veh})
-            terms = SM.map_terms(Vars(xm), sensed, mp)
+            terms = standard_map.map_terms(Vars(xm), sensed, mp)
             T_col, xm = terms.T_boost + terms.T_damp, terms.nxt
-        x = R.phi(x, SM.command(T_col, mp)["i_tgt"], q_ref)
-        i_c = SM.command(T_col + kappa_ff * T_f, mp)["i_tgt"]
+        x = R.phi(x, standard_map.command(T_col, mp)["i_tgt"], q_ref)
+        i_c = standard_map.command(T_col + kappa_ff * T_f, mp)["i_tgt"]
         T_k = torque(st, x, q_ref)
         S += [T_k, i_c]
         i_first = i_c if i_first is None else i_first
@@ -442,18 +451,24 @@ NMPC_STATES = (
     Signal("i_prev", "A", "current target applied last sample"),
     Signal("n_fallback", "1", "samples that fell back to the standard map"),
 )
-OUTPUTS = SM.OUTPUTS + degrade.OUTPUTS + (
-    Signal("T_ref", "N*m", "reference torsion-bar torque at the next sample (frictionless steering feel)"),
-    Signal("i_ref", "A", "the current the penalty centres on at this sample"),
-    Signal("T_f_hat", "N*m", "EKF column friction"),
-    Signal("F_r_hat", "N", "estimated rack force"),
-    Signal("i_nmpc", "A", "the NMPC's current (before the fallback choice)"),
-    Signal("i_map", "A", "the standard map's current"),
-    Signal("qp_ok", "1", "1 when the QP solution passed its check"),
-    Signal("fallback", "1", "1 when this sample fell back to the map"),
-    Signal("n_fallback", "1", "fallbacks so far"),
-    Signal("kkt_primal", "A", "largest bound violation of the QP solution"),
-    Signal("kkt_dual", "1", "relative stationarity residual of the QP solution"),
+OUTPUTS = (
+    standard_map.OUTPUTS
+    + degrade.OUTPUTS
+    + (
+        Signal(
+            "T_ref", "N*m", "reference torsion-bar torque at the next sample (frictionless steering feel)"
+        ),
+        Signal("i_ref", "A", "the current the penalty centres on at this sample"),
+        Signal("T_f_hat", "N*m", "EKF column friction"),
+        Signal("F_r_hat", "N", "estimated rack force"),
+        Signal("i_nmpc", "A", "the NMPC's current (before the fallback choice)"),
+        Signal("i_map", "A", "the standard map's current"),
+        Signal("qp_ok", "1", "1 when the QP solution passed its check"),
+        Signal("fallback", "1", "1 when this sample fell back to the map"),
+        Signal("n_fallback", "1", "fallbacks so far"),
+        Signal("kkt_primal", "A", "largest bound violation of the QP solution"),
+        Signal("kkt_dual", "1", "relative stationarity residual of the QP solution"),
+    )
 )
 INPUTS = tuple(s for s in SENSOR_CHANNELS if s.name in estimator.SENSORS)
 
@@ -463,14 +478,25 @@ def _u_names(N: int) -> list[str]:
 
 
 def state_signals(params: NMPCParams) -> tuple[Signal, ...]:
-    out = SM.STATES + estimator.states(1.0 / params.map.sample_rate) + NMPC_STATES + degrade.STATES
-    out += tuple(Signal(n, "A", "current guess of the horizon (shifted last solution)") for n in _u_names(
-        params.tuning.horizon.N))
+    out = standard_map.STATES + estimator.states(1.0 / params.map.sample_rate) + NMPC_STATES + degrade.STATES
+    out += tuple(
+        Signal(n, "A", "current guess of the horizon (shifted last solution)")
+        for n in _u_names(params.tuning.horizon.N)
+    )
     return out
 
 
-def stage_data(p: NMPCParams, st: Structure, lin: list[Any], T_drv: Any, F: Any, V: Any, theta0: Any,
-               kappa_f: Any, k_rack: Any) -> Any:
+def stage_data(
+    p: NMPCParams,
+    st: Structure,
+    lin: list[Any],
+    T_drv: Any,
+    F: Any,
+    V: Any,
+    theta0: Any,
+    kappa_f: Any,
+    k_rack: Any,
+) -> Any:
     """The common stage-data vector ``q_c`` (:func:`_stage_pack` order); ``kappa_f`` [1] the share
     of the lumped friction the dynamics apply, ``k_rack`` [N/m] the rack load's stiffness."""
     G, r_m, k_t = lin[5:8]
@@ -513,16 +539,16 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     Ts = 1.0 / params.map.sample_rate
     states = state_signals(params)
     names = [s.name for s in states]
-    pcs = ca.SX.sym("pc", len(P.float_leaves(NMPCParams, params)))
-    p = P.symbolic(NMPCParams, pcs, params)
+    pcs = ca.SX.sym("pc", len(param_sets.float_leaves(NMPCParams, params)))
+    p = param_sets.symbolic(NMPCParams, pcs, params)
     xcs, ms = ca.SX.sym("xc", len(states)), ca.SX.sym("m", len(INPUTS))
     xc = Vars({n: xcs[i] for i, n in enumerate(names)})
     m = Vars({s.name: ms[i] for i, s in enumerate(INPUTS)})
     t = p.tuning
     N = params.tuning.horizon.N
     # map (the fallback), its states run every sample
-    mt = SM.map_terms(xc, m, p.map)
-    cmd_map = SM.command(mt.T_boost + mt.T_damp, p.map)
+    mt = standard_map.map_terms(xc, m, p.map)
+    cmd_map = standard_map.command(mt.T_boost + mt.T_damp, p.map)
     # the column estimator's correction (controllers.estimator)
     est = estimator.correct(xc, m, p.model, p.noise, Ts)
     T_f_hat, F_hat, pv = est.T_f, est.F_r, est.model_vector
@@ -532,7 +558,7 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     st = structure(mask)
     lin = _linear_fn(mask)(pv, t.estimation.frictionless_scale)
     r_m, k_tb, c_tb = lin[6], lin[8], lin[9]
-    l_tw = SM.first_order_gain(t.estimation.f_twist, Ts)
+    l_tw = standard_map.first_order_gain(t.estimation.f_twist, Ts)
     w_tw = xc.w_tw + l_tw * ((m.T_tb_s - xc.T_prev) / (Ts * k_tb) - xc.w_tw)
     x0 = ca.vertcat(th_c + (m.T_tb_s - c_tb * w_tw) / k_tb, w_c + w_tw, th_c, w_c, i_c, 0.0)
     mp = p.map
@@ -557,7 +583,7 @@ def _build(params: NMPCParams, solver: str) -> tuple[ca.Function, ca.Function]:
     r = estimator.monitor_statistic(est, m, p.monitor, p.model.torsion_bar.k_tb)
     deg, deg_out, i_blend = degrade.step(xc, r, 0.0, i_law, i_map, p.fallback, mp.di_max, Ts)
     # within the power stage's current-rate limit from the current applied last sample
-    i_tgt = SM.slewed({"i_tgt": i_blend}, Vars({"i_sent": xc.i_prev}), mp)[0]["i_tgt"]
+    i_tgt = standard_map.slewed({"i_tgt": i_blend}, Vars({"i_sent": xc.i_prev}), mp)[0]["i_tgt"]
     # the estimator's prediction with the current applied
     nxt = {**mt.nxt, **deg, **estimator.predict(est, m, i_tgt, p.noise)}
     nxt.update({"w_tw": w_tw, "i_prev": i_tgt, "n_fallback": xc.n_fallback + fb})
@@ -586,7 +612,7 @@ def _update(xc: Vars, m: Vars, p: NMPCParams, concrete: NMPCParams, solver: str)
     cat = ca.vertcat if sym else (lambda *a: np.array([float(e) for e in a]))
     xv = cat(*[xc[n] for n in states])
     mv = cat(*[m[s.name] for s in INPUTS])
-    pv = cat(*P.flatten(p))
+    pv = cat(*param_sets.flatten(p))
     xn, y = core(xv, mv, pv)
     if not sym:
         xn, y = np.array(xn).ravel(), np.array(y).ravel()
@@ -606,8 +632,11 @@ def nmpc_law(params: NMPCParams, solver: str | None = None) -> DiscreteModel:
         update=lambda xc, m, p: _update(xc, m, p, params, solver),
         Ts=Ts,
         structure={
-            "table": repr(P.array_shape(params.map.boost.T_assist)), "Ts": repr(Ts), "solver": solver,
-            "N": str(params.tuning.horizon.N), "n_sub": str(params.tuning.horizon.n_sub),
+            "table": repr(param_sets.array_shape(params.map.boost.T_assist)),
+            "Ts": repr(Ts),
+            "solver": solver,
+            "N": str(params.tuning.horizon.N),
+            "n_sub": str(params.tuning.horizon.n_sub),
         },  # fmt: skip
         concrete=params,
         frozen=tuple(estimator.covariance_names(Ts)),
@@ -643,7 +672,7 @@ def check_feasible(p: CepsParams, params: NMPCParams, T_tb: float, v_veh: float)
         CepsError: naming ``limits.i_max`` and the current needed.
     """
     mp, lim = params.map, params.tuning.limits
-    need = float(SM.command(SM.boost(T_tb, v_veh, mp.boost), mp)["i_tgt"])
+    need = float(standard_map.command(standard_map.boost(T_tb, v_veh, mp.boost), mp)["i_tgt"])
     if lim.i_max < need:
         raise CepsError(
             f"nmpc: limits.i_max = {lim.i_max:g} A is below the {need:.3g} A the standard map needs at "
@@ -663,11 +692,11 @@ def design_params(
     p: CepsParams,
     bench: bench_design.DesignOptions,
     tuning: NMPCTuning,
-    base: SM.StandardMapParams | None = None,
+    base: standard_map.StandardMapParams | None = None,
 ) -> tuple[NMPCParams, Any]:
     """The NMPC's parameters for plant ``p`` as :func:`design` derives them (its docstring), and the
     friction fit's data."""
-    mp = base or SM.load_params()
+    mp = base or standard_map.load_params()
     ff = bench.friction_fit
     friction, data = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
     pre = lumped_column.presliding(p, friction, tuning.estimation.zeta)
@@ -680,7 +709,7 @@ def design(
     p: CepsParams,
     bench: bench_design.DesignOptions,
     tuning: NMPCTuning,
-    base: SM.StandardMapParams | None = None,
+    base: standard_map.StandardMapParams | None = None,
 ) -> Any:
     """Design the NMPC for plant ``p``.
 
@@ -716,7 +745,8 @@ def design(
         "i_max": gain(lim.i_max, "A", "nmpc.toml limits.i_max (checked against the map at rest)"),
         "di_max": gain(lim.di_max, "A/s", "nmpc.toml limits.di_max"),
         "k_rack_0": gain(
-            rack_stiffness(p.vehicle, 0.0), "N/m",
+            rack_stiffness(p.vehicle, 0.0),
+            "N/m",
             "the vehicle's quasi-static rack stiffness at standstill "
             "(plant.components.vehicle.rack_stiffness; scheduled on the measured speed)",
         ),

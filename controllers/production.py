@@ -27,16 +27,15 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import param
-from controllers import active_damping
+from controllers import active_damping, standard_map
 from controllers import design as bench_design
-from controllers import standard_map as SM
 from controllers.base import AssistLaw, LawSpec
 
 STATES = (
-    SM.STATES
+    standard_map.STATES
     + (
         Signal("alpha_f", "rad/s^2", "filtered motor acceleration"),
         Signal("dT_f", "N*m/s", "filtered torque-sensor rate"),
@@ -44,7 +43,7 @@ STATES = (
     + active_damping.STATES
 )
 OUTPUTS = (
-    SM.OUTPUTS
+    standard_map.OUTPUTS
     + (
         Signal("T_ic", "N*m", "inertia compensation at the column"),
         Signal("T_td", "N*m", "torque-derivative compensation at the column"),
@@ -74,7 +73,7 @@ class Compensators:
 
 @dataclass(frozen=True)
 class ProductionParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
     compensators: Compensators
 
     def validate(self) -> list[str]:
@@ -92,7 +91,7 @@ class ProductionParams:
 class ProductionTerms:
     """The map's terms plus the compensators' (units: :class:`ProductionParams`, module docstring)."""
 
-    map: SM.MapTerms
+    map: standard_map.MapTerms
     T_ic: Any
     T_td: Any
     damping: dict[str, Any]  # the active damping's outputs (controllers.active_damping.OUTPUTS)
@@ -104,14 +103,16 @@ class ProductionTerms:
         return self.map.T_boost + self.map.T_damp + self.T_ic + self.T_td + self.damping["T_ad"]
 
 
-def production_terms(xc: Vars, m: Vars, mp: SM.StandardMapParams, c: Compensators) -> ProductionTerms:
+def production_terms(
+    xc: Vars, m: Vars, mp: standard_map.StandardMapParams, c: Compensators
+) -> ProductionTerms:
     """One ECU step of the map and the compensators (module docstring)."""
-    t = SM.map_terms(xc, m, mp)
+    t = standard_map.map_terms(xc, m, mp)
     Ts = 1.0 / mp.sample_rate
     alpha_raw = (t.omega_m - xc.omega_f) / Ts
-    alpha_f = xc.alpha_f + SM.first_order_gain(c.inertia.f_acc, Ts) * (alpha_raw - xc.alpha_f)
+    alpha_f = xc.alpha_f + standard_map.first_order_gain(c.inertia.f_acc, Ts) * (alpha_raw - xc.alpha_f)
     dT_raw = (m.T_tb_s - xc.T_prev) / Ts
-    dT_f = xc.dT_f + SM.first_order_gain(c.derivative.f_td, Ts) * (dT_raw - xc.dT_f)
+    dT_f = xc.dT_f + standard_map.first_order_gain(c.derivative.f_td, Ts) * (dT_raw - xc.dT_f)
     nxt_ad, out_ad, _ = active_damping.step(
         xc, m.T_tb_s, dT_raw, m.theta_m_s / mp.n_w, t.omega_m / mp.n_w, m.v_veh_s, c.damping, Ts
     )
@@ -134,14 +135,14 @@ def term_outputs(t: ProductionTerms) -> dict[str, Any]:
 def update(xc: Vars, m: Vars, p: ProductionParams) -> tuple[dict, dict]:
     """One ECU step (module docstring)."""
     t = production_terms(xc, m, p.map, p.compensators)
-    out, sent = SM.slewed({**SM.command(t.T_column, p.map), **term_outputs(t)}, xc, p.map)
+    out, sent = standard_map.slewed({**standard_map.command(t.T_column, p.map), **term_outputs(t)}, xc, p.map)
     return {**t.nxt, **sent}, out
 
 
 def production(params: ProductionParams) -> DiscreteModel:
     """The map with production compensators as a DiscreteModel."""
-    return SM.map_law_model(
-        "production", STATES + SM.SLEW, OUTPUTS, ProductionParams, update, params.map, params
+    return standard_map.map_law_model(
+        "production", STATES + standard_map.SLEW, OUTPUTS, ProductionParams, update, params.map, params
     )
 
 
@@ -157,11 +158,11 @@ def compensators(p: Any, d: bench_design.ProductionDesign, fraction: float, K_td
 
 
 @lru_cache(maxsize=16)
-def _chosen(p: Any, bench: bench_design.DesignOptions, mp: SM.StandardMapParams) -> tuple:
+def _chosen(p: Any, bench: bench_design.DesignOptions, mp: standard_map.StandardMapParams) -> tuple:
     d = bench.production
     tried = []
     chosen = None
-    target = P.replace(bench.points, pm_min=bench.points.pm_min + d.pm_reserve)
+    target = param_sets.replace(bench.points, pm_min=bench.points.pm_min + d.pm_reserve)
     for frac in sorted(d.inertia_fractions, reverse=True):
         best = None
         for K in d.K_td:
@@ -184,12 +185,15 @@ def _chosen(p: Any, bench: bench_design.DesignOptions, mp: SM.StandardMapParams)
 
 
 def design(
-    p: Any, bench: bench_design.DesignOptions, tuning: None = None, base: SM.StandardMapParams | None = None
+    p: Any,
+    bench: bench_design.DesignOptions,
+    tuning: None = None,
+    base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """Map plus production compensators: the largest inertia fraction that meets the margins at the
     design points with ``pm_reserve`` to spare (room for a friction term), with the torque-derivative
     gain that maximises the worst phase margin. The base of every friction-compensating law."""
-    mp = base or SM.load_params()
+    mp = base or standard_map.load_params()
     (frac, the_law, s), tried = _chosen(p, bench, mp)
     c = the_law.params.compensators
     gains = {
@@ -215,7 +219,7 @@ SPEC = LawSpec(
     param_cls=ProductionParams,
     build=production,
     design=design,
-    sensors=tuple(s.name for s in SM.INPUTS),
+    sensors=tuple(s.name for s in standard_map.INPUTS),
 )
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ceps_ctrl import ops
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.interp import linear_weights, pchip
 from ceps_ctrl.model import DiscreteModel, Signal, Vars
 from ceps_ctrl.params import array_param, param
@@ -63,7 +63,7 @@ class BoostTable:
             out.append("T_tb: the first breakpoint must be 0 (the map is odd-symmetric)")
         if any(b <= a for a, b in zip(self.v_veh, self.v_veh[1:], strict=False)):
             out.append("v_veh: breakpoints must increase strictly")
-        shape = P.array_shape(self.T_assist)
+        shape = param_sets.array_shape(self.T_assist)
         if shape != (len(self.v_veh), len(self.T_tb)):
             out.append(
                 f"T_assist: shape {shape} must be (len(v_veh), len(T_tb)) = "
@@ -200,7 +200,7 @@ def default_params_path() -> Path:
 
 
 def load_params(path: str | Path | None = None) -> StandardMapParams:
-    return P.load_toml(StandardMapParams, path or default_params_path())
+    return param_sets.load_toml(StandardMapParams, path or default_params_path())
 
 
 def map_law_model(
@@ -222,7 +222,7 @@ def map_law_model(
         param_cls=param_cls,
         update=update,
         Ts=1.0 / mp.sample_rate,
-        structure={"table": repr(P.array_shape(mp.boost.T_assist))},
+        structure={"table": repr(param_sets.array_shape(mp.boost.T_assist))},
         concrete=params,
     )
 
@@ -267,4 +267,4 @@ def no_assist(params: StandardMapParams | None = None) -> AssistLaw:
     """
     p = params or load_params()
     zero = tuple(tuple(0.0 for _ in row) for row in p.boost.T_assist)
-    return SPEC.law(P.replace(p, **{"boost.T_assist": zero, "damping.K_d": 0.0}), "no_assist")
+    return SPEC.law(param_sets.replace(p, **{"boost.T_assist": zero, "damping.K_d": 0.0}), "no_assist")

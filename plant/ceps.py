@@ -40,7 +40,7 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.lugre import LuGre, warn_if_not_passive
 from ceps_ctrl.mechanics import Assembly, Body, Contact, Effort, Element, SpringDamper
 from ceps_ctrl.model import Model, Signal
@@ -224,7 +224,7 @@ def load_params(path: str | Path | None = None) -> CepsParams:
 
     Warns (UserWarning) for every friction contact that may not be passive.
     """
-    p = P.load_toml(CepsParams, path or default_params_path())
+    p = param_sets.load_toml(CepsParams, path or default_params_path())
     for name, f in friction_contacts(p).items():
         warn_if_not_passive(f, name)
     return p

@@ -13,7 +13,7 @@ and the passivity of each contact are kept.
 
 from __future__ import annotations
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from plant.ceps import contacts
 from plant.parameters import CepsParams
 
@@ -26,7 +26,7 @@ def _scaled(p: CepsParams, k: float, fields: tuple[str, ...]) -> CepsParams:
         f = c.params(p)
         for name in fields:
             ch[f"{c.friction}.{name}"] = getattr(f, name) * k
-    return P.replace(p, **ch)
+    return param_sets.replace(p, **ch)
 
 
 def scale_friction(p: CepsParams, k: float) -> CepsParams:

@@ -41,7 +41,7 @@ from ceps_ctrl.linearize import (
 )
 from ceps_ctrl.model import DiscreteModel
 from ceps_ctrl.operating_point import OperatingPoint, settled_controller
-from plant import operating_points as OP
+from plant import operating_points
 from plant.ceps import ceps_model
 from plant.parameters import CepsParams
 from plant.sensors import SENSOR_SOURCES
@@ -119,7 +119,7 @@ def _linear_parts(
     if op.xc:
         xc0 = op.xc_vec(law)
     else:  # open-loop point: the controller settled on constant sensor values
-        loop = OP.controller_loop(law, pc, n_settle, xc0)
+        loop = operating_points.controller_loop(law, pc, n_settle, xc0)
         xc0 = np.array(settled_controller(loop, ca.DM(m0), ca.DM.zeros(len(m0)))[0]).ravel()
     K = linearize_discrete(law, xc0, m0, pc, name=name)
     if gain != 1.0:

@@ -17,7 +17,7 @@ import time
 import warnings
 from pathlib import Path
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError, ParameterError
 from ceps_ctrl.results import check_output_dir, write_files
 from ceps_ctrl.signals import EXIT_TERMINATED, Terminated, terminate_as_interrupt
@@ -41,13 +41,13 @@ def cmd_params(args: argparse.Namespace) -> int:
     path = args.file or str(default_params_path())
     p, _ = _plant_params(path)
     if args.action == "check":
-        print(f"{path}: ok ({len(P.leaves(p))} values)")
+        print(f"{path}: ok ({len(param_sets.leaves(p))} values)")
         return 0
-    tree = P.describe(p)
+    tree = param_sets.describe(p)
     if args.json:
         print(json.dumps(tree, indent=2))
     else:
-        for name, spec, v in P.leaves(p):
+        for name, spec, v in param_sets.leaves(p):
             unit = "" if spec.kind in ("choice", "int") else f" {spec.unit}"
             print(f"{name} = {v}{unit}    # {spec.doc}")
     return 0
@@ -63,26 +63,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     matplotlib.use("Agg")
     from controllers import standard_map
-    from studies import scenario as S
+    from studies import scenario as sim_scenario
     from studies.plots import time_plot
     from studies.runner import simulate
     from studies.study import versions
 
-    sc = S.load(args.scenario)
+    sc = sim_scenario.load(args.scenario)
     p, p_src = _plant_params(args.params)
-    p = P.replace(p, **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
+    p = param_sets.replace(p, **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
     law = standard_map.law(standard_map.load_params(args.controller))
-    S.check_inputs(sc, 1.0 / law.model.Ts, str(args.scenario))
+    sim_scenario.check_inputs(sc, 1.0 / law.model.Ts, str(args.scenario))
     out = Path(args.out)
     check_output_dir(out, "--out", files=SIMULATE_FILES)
     t0 = time.perf_counter()
-    ts = simulate(p, law, sc.duration, S.profiles(sc), sc.driver_port, S.sim_options(sc, progress=True))
+    ts = simulate(
+        p,
+        law,
+        sc.duration,
+        sim_scenario.profiles(sc),
+        sc.driver_port,
+        sim_scenario.sim_options(sc, progress=True),
+    )
     wall = time.perf_counter() - t0
     ts.meta.update(
         {
-            "scenario": P.describe(sc),
+            "scenario": param_sets.describe(sc),
             "scenario_file": str(args.scenario),
-            "parameter_set": {"source": p_src, "values": P.describe(p)},
+            "parameter_set": {"source": p_src, "values": param_sets.describe(p)},
             "wall_time_s": wall,
             "versions": versions(),
         }
@@ -120,10 +127,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     commands.add_commands(sub)
     from studies.identify import command as identify_command
+
     identify_command.add_command(sub)
     from studies.sweep import command as sweep_command
+
     sweep_command.add_command(sub)
     from studies import export
+
     export.add_command(sub)
     from studies import file_kinds
 

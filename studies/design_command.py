@@ -119,7 +119,7 @@ def design_markdown(name: str, report: dict[str, Any], params_source: str) -> st
 
 
 def cmd_design(args: argparse.Namespace) -> int:
-    from ceps_ctrl import params as P
+    from ceps_ctrl import params as param_sets
     from controllers import design as bench_design
     from controllers import registry
     from studies.cli import _plant_params
@@ -146,7 +146,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     if spec.tuning is not None:
         report["tuning"] = str(args.tuning or spec.tuning.default_path())
     files = {
-        out / f"{args.law}.toml": P.dump_toml(
+        out / f"{args.law}.toml": param_sets.dump_toml(
             d.params, f"law {args.law}, designed by ceps-ctrl design for {src} (report: {args.law}-design.md)"
         ),
         out / f"{args.law}-design.json": json_text(report),

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from plant.sensors import SENSOR_SOURCES
 
@@ -140,7 +140,7 @@ def references(plant: Any) -> dict[str, float]:
     from studies.compare import bench
     from studies.compare.scenario import CompareScenario
 
-    sc = P.load_toml(CompareScenario, COMPARE)
+    sc = param_sets.load_toml(CompareScenario, COMPARE)
     L = sc.lissajous
     law = standard_map.law()
 
@@ -161,7 +161,7 @@ def check(
     from studies.compare.scenario import CompareScenario
     from studies.standard import lissajous
 
-    sc = P.load_toml(CompareScenario, COMPARE)
+    sc = param_sets.load_toml(CompareScenario, COMPARE)
     L, ho = sc.lissajous, sc.hands_off
     f, A = L.old_frequency, L.old_amplitude
     r = fmu.run(

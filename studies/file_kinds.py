@@ -9,7 +9,7 @@ as a scenario is refused in one line saying it looks like a plant parameter set
 
 from __future__ import annotations
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 
 
 def register() -> None:
@@ -20,13 +20,13 @@ def register() -> None:
     from studies.linear.command import LinearizeScenario
     from studies.scenario import Scenario
 
-    P.register_kind(CepsParams, "plant parameter set")
-    P.register_kind(Scenario, "simulate scenario")
+    param_sets.register_kind(CepsParams, "plant parameter set")
+    param_sets.register_kind(Scenario, "simulate scenario")
     for name in registry.names():
         spec = registry.get(name)
-        P.register_kind(spec.param_cls, f"parameter file of the '{name}' law")
+        param_sets.register_kind(spec.param_cls, f"parameter file of the '{name}' law")
         if spec.tuning is not None:
-            P.register_kind(spec.tuning.cls, f"tuning file of the '{name}' law (--tuning)")
-    P.register_kind(design.DesignOptions, "design options file (--options)")
-    P.register_kind(IdentifySettings, "identify settings file (--settings)")
-    P.register_kind(LinearizeScenario, "linearize operating-point file (--op)")
+            param_sets.register_kind(spec.tuning.cls, f"tuning file of the '{name}' law (--tuning)")
+    param_sets.register_kind(design.DesignOptions, "design options file (--options)")
+    param_sets.register_kind(IdentifySettings, "identify settings file (--settings)")
+    param_sets.register_kind(LinearizeScenario, "linearize operating-point file (--op)")

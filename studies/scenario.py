@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import SimOptions
 from ceps_ctrl.errors import ParameterError
 from ceps_ctrl.integrators import TABLEAUX, rtol_problem
@@ -62,7 +62,7 @@ class Scenario:
 
 
 def load(path: str | Path) -> Scenario:
-    return P.load_toml(Scenario, path)
+    return param_sets.load_toml(Scenario, path)
 
 
 PROFILE_FIELDS = ("driver_torque", "driver_angle", "vehicle_speed", "rack.force")

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.params import param
 from studies.scenario import Integration
 
@@ -67,7 +67,7 @@ class Sequences:
 
 
 def load(path: str | Path | None = None) -> Sequences:
-    return P.load_toml(Sequences, path or DEFAULT)
+    return param_sets.load_toml(Sequences, path or DEFAULT)
 
 
 def driver_torque(sc: Sequences, name: str, t: np.ndarray) -> tuple[np.ndarray, float]:
@@ -91,7 +91,7 @@ def record(
     from studies.runner import simulate
 
     sc = sc or load()
-    pp = P.replace(plant, **{"rack_port.k_ld": sc.bench.k_ld, "rack_port.c_ld": sc.bench.c_ld})
+    pp = param_sets.replace(plant, **{"rack_port.k_ld": sc.bench.k_ld, "rack_port.c_ld": sc.bench.c_ld})
     out = {}
     for n in names:
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError, ParameterError
 from ceps_ctrl.results import atomic_write, dir_mode, remove_stale, replace_dir, temp_prefix, write_json
 
@@ -121,7 +121,7 @@ class Study:
         tree = self.default_tree()
         for key, value in (overrides or {}).items():
             set_dotted(tree, key, value, self.name)
-        return P.load(self.scenario_cls, tree, f"scenario {self.name}")
+        return param_sets.load(self.scenario_cls, tree, f"scenario {self.name}")
 
 
 def declared_metrics(study: Study, scenario: Any) -> list[str] | None:
@@ -298,8 +298,8 @@ def write_result(
             },
             "notes": result.notes,
             **result.extra,
-            "scenario": P.describe(ctx.scenario),
-            "parameter_set": {"source": params_source, "values": P.describe(ctx.plant)},
+            "scenario": param_sets.describe(ctx.scenario),
+            "parameter_set": {"source": params_source, "values": param_sets.describe(ctx.plant)},
             "versions": versions(),
             "command": " ".join(sys.argv),
             "files": sorted(files),

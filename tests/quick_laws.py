@@ -7,7 +7,7 @@ import dataclasses
 import math
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import design as bench_design
 from controllers import (
     ekf_law,
@@ -35,7 +35,7 @@ N_TEST = 5
 
 def nmpc_params(plant: Any, **tuning: Any) -> nmpc.NMPCParams:
     """The NMPC's parameters as its design builds them, the tuning changed by ``tuning``."""
-    tun = P.replace(nmpc.load_tuning(), **{"horizon.N": N_TEST, **tuning})
+    tun = param_sets.replace(nmpc.load_tuning(), **{"horizon.N": N_TEST, **tuning})
     params, _ = nmpc.design_params(plant, bench_design.load_options(), tun)
     return params
 

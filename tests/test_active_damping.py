@@ -11,11 +11,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from controllers import active_damping as AD
+from controllers import active_damping
 
 TS = 1e-3  # s
 J_SW, K_TB = 0.04, 143.0  # kg m^2, N m/rad: a wheel on its torsion bar
-AD_ON = AD.ActiveDamping(
+AD_ON = active_damping.ActiveDamping(
     v_veh=(0.0, 30.0), K_ad=(2.0, 4.0), K_ret=(0.0, 10.0), J_sw=J_SW, k_tb=K_TB, T_window=0.3,
     f_hands_off=2.0, f_drv=15.0,
 )  # fmt: skip
@@ -25,7 +25,7 @@ def _filter(u: np.ndarray, f: float) -> tuple[np.ndarray, np.ndarray, np.ndarray
     y = yd = 0.0
     out = []
     for uk in u:
-        y, yd, ydd = AD.filter_step(y, yd, float(uk), f, TS)
+        y, yd, ydd = active_damping.filter_step(y, yd, float(uk), f, TS)
         out.append((float(y), float(yd), float(ydd)))
     return tuple(np.array(c) for c in zip(*out, strict=True))
 
@@ -45,12 +45,14 @@ def test_the_filter_passes_a_constant_and_differentiates_a_ramp() -> None:
     assert b * t[-1] - y[-1] == pytest.approx(2 * b / w - b * TS / 2, rel=1e-3)
 
 
-def _estimate(T_tb: np.ndarray, theta_c: np.ndarray, omega_c: np.ndarray, ad: AD.ActiveDamping = AD_ON):
+def _estimate(
+    T_tb: np.ndarray, theta_c: np.ndarray, omega_c: np.ndarray, ad: active_damping.ActiveDamping = AD_ON
+):
     xc = SimpleNamespace(w_sw_f=0.0, w_sw_fd=0.0, T_tb_f=0.0, T_tb_fd=0.0, c_ho=0.0)
     prev = T_tb[0]
     rows = []
     for T, th, om in zip(T_tb, theta_c, omega_c, strict=True):
-        nxt, out, T_ad = AD.step(xc, T, (T - prev) / TS, th, om, 0.0, ad, TS)
+        nxt, out, T_ad = active_damping.step(xc, T, (T - prev) / TS, th, om, 0.0, ad, TS)
         prev = T
         rows.append({k: float(v) for k, v in out.items()})
         xc = SimpleNamespace(**{k: float(v) for k, v in nxt.items()})
@@ -83,7 +85,9 @@ def test_the_hands_off_confidence_rises_with_its_time_constant_and_drops_at_once
     k = np.arange(1, n + 1)
     assert c == pytest.approx(1 - (1 - l_c) ** k, rel=1e-9)
     T = np.where(np.arange(n) < 400, 0.0, 3 * AD_ON.T_window)
-    c = _estimate(T, zero, zero, AD.ActiveDamping(**{**AD_ON.__dict__, "f_drv": 200.0}))["hands_off"]
+    c = _estimate(T, zero, zero, active_damping.ActiveDamping(**{**AD_ON.__dict__, "f_drv": 200.0}))[
+        "hands_off"
+    ]
     assert c[399] > 0.9 and c[460] < 1e-3
 
 
@@ -91,27 +95,29 @@ def test_the_damping_acts_by_speed_and_against_the_motion() -> None:
     """``T_ad = -c (K_ad(v) omega + K_ret(v) theta)``: at 15 m/s, halfway in the tables, with c = 1
     (the filter settled on the steady wheel speed, so the driver-torque estimate is 0)."""
     xc = SimpleNamespace(w_sw_f=2.0, w_sw_fd=0.0, T_tb_f=0.0, T_tb_fd=0.0, c_ho=1.0)
-    big = AD.ActiveDamping(**{**AD_ON.__dict__, "f_hands_off": 1e6})
-    _, out, T_ad = AD.step(xc, 0.0, 0.0, 0.1, 2.0, 15.0, big, TS)
+    big = active_damping.ActiveDamping(**{**AD_ON.__dict__, "f_hands_off": 1e6})
+    _, out, T_ad = active_damping.step(xc, 0.0, 0.0, 0.1, 2.0, 15.0, big, TS)
     assert float(out["hands_off"]) == pytest.approx(1.0)
     assert float(T_ad) == pytest.approx(-(3.0 * 2.0 + 5.0 * 0.1))
 
 
 def test_the_block_is_symbolic_in_its_parameters() -> None:
     """The law compiles the block with its parameters as symbols: the same numbers as the floats."""
-    sym = AD.ActiveDamping(*[ca.SX.sym(n) for n in ("v0", "v1")][:0], **{
+    sym = active_damping.ActiveDamping(*[ca.SX.sym(n) for n in ("v0", "v1")][:0], **{
         "v_veh": (0.0, 30.0), "K_ad": (ca.SX.sym("Ka0"), ca.SX.sym("Ka1")), "K_ret": (0.0, 10.0),
         "J_sw": ca.SX.sym("J"), "k_tb": ca.SX.sym("k"), "T_window": ca.SX.sym("Tw"),
         "f_hands_off": ca.SX.sym("fh"), "f_drv": ca.SX.sym("fd"),
     })  # fmt: skip
     x = ca.SX.sym("x", 5)
     xc = SimpleNamespace(w_sw_f=x[0], w_sw_fd=x[1], T_tb_f=x[2], T_tb_fd=x[3], c_ho=x[4])
-    nxt, out, T_ad = AD.step(xc, 0.2, 1.0, 0.05, 0.7, 10.0, sym, TS)
+    nxt, out, T_ad = active_damping.step(xc, 0.2, 1.0, 0.05, 0.7, 10.0, sym, TS)
     params = [sym.K_ad[0], sym.K_ad[1], sym.J_sw, sym.k_tb, sym.T_window, sym.f_hands_off, sym.f_drv]
     f = ca.Function("f", [x, *params], [T_ad, nxt["c_ho"]])
     x0 = [0.1, 0.0, 0.2, 0.0, 0.5]
     names = ("w_sw_f", "w_sw_fd", "T_tb_f", "T_tb_fd", "c_ho")
-    num = AD.step(SimpleNamespace(**dict(zip(names, x0, strict=True))), 0.2, 1.0, 0.05, 0.7, 10.0, AD_ON, TS)
+    num = active_damping.step(
+        SimpleNamespace(**dict(zip(names, x0, strict=True))), 0.2, 1.0, 0.05, 0.7, 10.0, AD_ON, TS
+    )
     got = f(x0, 2.0, 4.0, J_SW, K_TB, 0.3, 2.0, 15.0)
     assert float(got[0]) == pytest.approx(float(num[2]), rel=1e-12)
     assert float(got[1]) == pytest.approx(float(num[0]["c_ho"]), rel=1e-12)
@@ -122,7 +128,7 @@ def test_the_describing_damping_takes_the_coulomb_torques_energy_per_cycle() -> 
     damper ``c`` takes ``pi c w A^2``: with ``c = c_eq`` the two are equal."""
     T_c, A, half = 0.7, 0.05, 0.2
     w = math.pi / half
-    c = AD.describing_damping(T_c, half, A)
+    c = active_damping.describing_damping(T_c, half, A)
     t = np.linspace(0, 2 * math.pi / w, 200001)
     om = A * w * np.cos(w * t)
     coulomb = np.trapezoid(T_c * np.sign(om) * om, t)
@@ -146,7 +152,9 @@ def static_pair():
     sc = comparison.STUDY.scenario({"weave": "no"})
     p = with_noise(load_params(), sc.sensors)
     damped = registry.design("static", p, bench_design.load_options())
-    plain = damped.law.spec.law(production.with_damping(damped.law.params, AD.off(p)), damped.law.name)
+    plain = damped.law.spec.law(
+        production.with_damping(damped.law.params, active_damping.off(p)), damped.law.name
+    )
     return p, sc, dataclasses.replace(damped, law=plain, params=plain.params), damped
 
 

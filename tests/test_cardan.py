@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.mechanics import Flange
 from ceps_ctrl.model import Vars
 from plant.ceps import load_params
@@ -30,7 +30,7 @@ SHAFT = CardanShaft()
 
 def _shaft(**changes: float) -> CepsParams:
     """The default set with ``intermediate_shaft`` fields changed."""
-    return P.replace(load_params(), **{f"intermediate_shaft.{k}": v for k, v in changes.items()})
+    return param_sets.replace(load_params(), **{f"intermediate_shaft.{k}": v for k, v in changes.items()})
 
 
 class _Torques:

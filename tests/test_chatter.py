@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.model import Signal
-from controllers import standard_map as SM
+from controllers import standard_map
 from controllers.base import LawSpec
 from plant.ceps import load_params
 from plant.friction import frictionless
@@ -29,37 +29,45 @@ GAIN = 20.0  # N m s/rad at the column on the raw motor-angle difference
 
 @dataclass(frozen=True)
 class RawDerivativeParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
 
 
 def update(xc, m, p: RawDerivativeParams):
-    t = SM.map_terms(xc, m, p.map)
+    t = standard_map.map_terms(xc, m, p.map)
     Ts = 1.0 / p.map.sample_rate
     w_raw = (m.theta_m_s - xc.theta_m_prev) / Ts / p.map.n_w  # column speed by a raw difference [rad/s]
-    cmd, sent = SM.slewed(SM.command(t.T_boost + t.T_damp - GAIN * w_raw, p.map), xc, p.map)
+    cmd, sent = standard_map.slewed(
+        standard_map.command(t.T_boost + t.T_damp - GAIN * w_raw, p.map), xc, p.map
+    )
     return {**t.nxt, **sent}, {**cmd, "T_raw": -GAIN * w_raw}
 
 
 def raw_law(params: RawDerivativeParams):
-    outputs = SM.OUTPUTS + (Signal("T_raw", "N*m", "raw derivative term"),)
-    return SM.map_law_model(
-        "raw_derivative", SM.STATES + SM.SLEW, outputs, RawDerivativeParams, update, params.map, params
+    outputs = standard_map.OUTPUTS + (Signal("T_raw", "N*m", "raw derivative term"),)
+    return standard_map.map_law_model(
+        "raw_derivative",
+        standard_map.STATES + standard_map.SLEW,
+        outputs,
+        RawDerivativeParams,
+        update,
+        params.map,
+        params,
     )
 
 
 SPEC = LawSpec("raw_derivative", "map plus a raw motor-angle derivative", RawDerivativeParams, raw_law,
-               design=lambda *a: None, sensors=tuple(s.name for s in SM.INPUTS))  # fmt: skip
+               design=lambda *a: None, sensors=tuple(s.name for s in standard_map.INPUTS))  # fmt: skip
 
 
 def test_a_law_chattering_only_in_the_current_is_found():
     sc = STUDY.scenario({})
     q = 2 * math.pi / 4096
-    p = P.replace(with_noise(load_params(), sc.sensors), **{"sensors.theta_m.noise_std": 0.5 * q})
-    law = SPEC.law(RawDerivativeParams(SM.load_params()))
+    p = param_sets.replace(with_noise(load_params(), sc.sensors), **{"sensors.theta_m.noise_std": 0.5 * q})
+    law = SPEC.law(RawDerivativeParams(standard_map.load_params()))
     args = (sc.ramp_hold, sc.hold_load, sc.limit_cycle, sc.integration, "hold", sc.chatter)
     r = bench.ramp_hold(p, law, *args)
-    ref = bench.ramp_hold(frictionless(p, sc.frictionless_scale), SM.law(), *args)
-    mp = bench.ramp_hold(p, SM.law(), *args)
+    ref = bench.ramp_hold(frictionless(p, sc.frictionless_scale), standard_map.law(), *args)
+    mp = bench.ramp_hold(p, standard_map.law(), *args)
     # the angle alone shows no oscillation: the old check passes the law
     assert not r.metrics["limit_cycle"]
     assert r.metrics["residual"] < sc.limit_cycle.lc_angle

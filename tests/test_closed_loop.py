@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import SimOptions
 from ceps_ctrl.errors import SimulationError
 from controllers import standard_map
 from plant.ceps import load_params, state_scales
-from studies import scenario as S
+from studies import scenario as sim_scenario
 from studies.runner import closed_loop_for, simulate
 
 SCENARIO = "studies/scenarios/sine_steer.toml"
@@ -18,8 +18,8 @@ SCENARIO = "studies/scenarios/sine_steer.toml"
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = S.load(SCENARIO)
-    plant = P.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld})
+    sc = sim_scenario.load(SCENARIO)
+    plant = param_sets.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld})
     return sc, plant, standard_map.law()
 
 
@@ -35,8 +35,8 @@ def test_compiled_agrees_with_cvodes_reference_over_10_s(setup):
     m = cl.plant
     p, pc = m.pvec(plant), ctrl.pc
     scale = m.vector("state", state_scales(plant))
-    ours = cl.run(10.0, S.profiles(sc), p, pc, x_scale=scale)
-    ref = cl.run_reference(10.0, S.profiles(sc), p, pc, x_scale=scale, rtol=1e-9)
+    ours = cl.run(10.0, sim_scenario.profiles(sc), p, pc, x_scale=scale)
+    ref = cl.run_reference(10.0, sim_scenario.profiles(sc), p, pc, x_scale=scale, rtol=1e-9)
     err = np.max(np.abs(ours["theta_sw"] - ref["theta_sw"]))
     assert np.max(np.abs(ref["theta_sw"])) > 0.5  # the scenario really steers
     assert err < 1e-4
@@ -49,7 +49,7 @@ def test_sensor_quantisation_and_rate(setup):
     """A quantised torque sensor reports multiples of its step; a 100 Hz speed sensor holds 10 samples."""
     sc, plant, ctrl = setup
     q = 0.05
-    plant_q = P.replace(plant, **{"sensors.T_tb.quant": q})
+    plant_q = param_sets.replace(plant, **{"sensors.T_tb.quant": q})
     t_end = 0.3
 
     def prof(t):
@@ -78,7 +78,7 @@ def test_parameters_are_inputs_of_the_compiled_code(setup):
         T = 0.5 * 0.5 * (1 - np.cos(np.pi * np.clip(t / 0.4, 0, 1)))
         return {"T_drv": T, "F_ld": 0 * t, "v_veh": 0 * t}
 
-    stiff = P.replace(plant, **{"torsion_bar.k_tb": 2 * plant.torsion_bar.k_tb})
+    stiff = param_sets.replace(plant, **{"torsion_bar.k_tb": 2 * plant.torsion_bar.k_tb})
     a = cl.run(0.8, prof, m.pvec(plant), ctrl.pc, x_scale=scale)
     b = cl.run(0.8, prof, m.pvec(stiff), ctrl.pc, x_scale=scale)
     assert cl.compile() is lib  # the same compiled library served both sets
@@ -94,7 +94,7 @@ def test_parameters_are_inputs_of_the_compiled_code(setup):
 
 def test_bad_sensor_rate_and_duration(setup):
     sc, plant, ctrl = setup
-    bad = P.replace(plant, **{"sensors.v_veh.rate": 300.0})
+    bad = param_sets.replace(plant, **{"sensors.v_veh.rate": 300.0})
     with pytest.raises(SimulationError, match="integer divisor"):
         simulate(bad, ctrl, 0.1, lambda t: {"T_drv": 0 * t, "F_ld": 0 * t, "v_veh": 0 * t})
     with pytest.raises(SimulationError, match="shorter than one sample"):

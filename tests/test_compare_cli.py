@@ -7,10 +7,9 @@ import json
 
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import design as bench_design
-from controllers import registry
-from controllers import standard_map as SM
+from controllers import registry, standard_map
 from studies.cli import main
 
 
@@ -24,10 +23,10 @@ def test_compare_refuses_an_unknown_law_before_any_work(tmp_path, capsys):
 def test_design_reports_missed_margins_and_exits_1(tmp_path, capsys):
     """The shipped map has about 33 deg of phase margin, not 60: the design says so (status 1),
     and still writes its report, whose worst margin equals the one printed."""
-    tree = P.read_toml(bench_design.default_options_path())
+    tree = param_sets.read_toml(bench_design.default_options_path())
     tree["points"]["pm_min"] = "60 deg"
     opts = tmp_path / "design.toml"
-    opts.write_text(P.dump_toml(P.load(bench_design.DesignOptions, tree, "test")))
+    opts.write_text(param_sets.dump_toml(param_sets.load(bench_design.DesignOptions, tree, "test")))
     out = tmp_path / "d"
     assert main(["design", "map", "--options", str(opts), "--out", str(out)]) == 1
     cap = capsys.readouterr()
@@ -36,13 +35,15 @@ def test_design_reports_missed_margins_and_exits_1(tmp_path, capsys):
     assert rep["margins"]["pass"] is False and rep["margins"]["required"]["pm_deg"] == pytest.approx(60.0)
     assert f"phase margin {rep['margins']['pm_min_deg']:.1f} deg" in cap.out
     assert "margins NOT met" in (out / "map-design.md").read_text()
-    assert registry.load("map", out / "map.toml").params == SM.load_params()  # the map is the shipped one
+    assert (
+        registry.load("map", out / "map.toml").params == standard_map.load_params()
+    )  # the map is the shipped one
 
 
 def _nmpc_tuning(tmp_path, section: str, key: str, value: object):
-    from controllers import nmpc as NM
+    from controllers import nmpc
 
-    tree = P.read_toml(NM.default_tuning_path())
+    tree = param_sets.read_toml(nmpc.default_tuning_path())
     tree[section][key] = value
     path = tmp_path / "nmpc-tuning.toml"
     path.write_text(_toml(tree))
@@ -64,9 +65,11 @@ def test_design_nmpc_refuses_an_infeasible_or_malformed_tuning_naming_the_key(tm
     (exit 2) before any design work; a current limit of 2 A, below the map's current at rest at
     the largest design torque, is refused at design time naming ``limits.i_max``; a tuning for a
     law that is not the NMPC is refused; a valid tuning file is the one the design uses."""
-    mp = SM.load_params()
+    mp = standard_map.load_params()
     T_max = max(bench_design.load_options().points.T_tb)
-    assert float(SM.command(SM.boost(T_max, 0.0, mp.boost), mp)["i_tgt"]) > 2.0  # so 2 A is infeasible
+    assert (
+        float(standard_map.command(standard_map.boost(T_max, 0.0, mp.boost), mp)["i_tgt"]) > 2.0
+    )  # so 2 A is infeasible
     out = tmp_path / "d"
     bad = (("horizon", "N", 0), ("weights", "w_T", "-1 1/(N*m)^2"), ("limits", "i_max", "2 A"))
     for sec, key, val in bad:

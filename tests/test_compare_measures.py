@@ -12,9 +12,8 @@ import json
 
 import pytest
 
-from ceps_ctrl import params as P
-from controllers import registry
-from controllers import standard_map as SM
+from ceps_ctrl import params as param_sets
+from controllers import registry, standard_map
 from plant.ceps import load_params
 from studies.cli import main
 from studies.compare.compare import STUDY
@@ -34,19 +33,23 @@ REDUCED = {
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("measures")
-    mp = SM.load_params()
+    mp = standard_map.load_params()
     b = mp.boost
     # the deadband removed: the boost starts at once, the rest of the table moved down by 0.8 N m
     shift = b.T_tb[1]
-    no_deadband = P.replace(mp, **{"boost.T_tb": (0.0, 1e-4) + tuple(x - shift + 1e-4 for x in b.T_tb[2:])})
-    doubled = P.replace(mp, **{"boost.T_assist": tuple(tuple(2 * v for v in row) for row in b.T_assist)})
+    no_deadband = param_sets.replace(
+        mp, **{"boost.T_tb": (0.0, 1e-4) + tuple(x - shift + 1e-4 for x in b.T_tb[2:])}
+    )
+    doubled = param_sets.replace(
+        mp, **{"boost.T_assist": tuple(tuple(2 * v for v in row) for row in b.T_assist)}
+    )
     sc = STUDY.scenario(REDUCED)
     lugre = registry.design("lugre", with_noise(load_params(), sc.sensors))
-    over = P.replace(lugre.params, **{"compensation.kappa": 1.5})
+    over = param_sets.replace(lugre.params, **{"compensation.kappa": 1.5})
     files = {}
     for name, params in (("nodeadband", no_deadband), ("doubled", doubled), ("lugre15", over)):
         files[name] = tmp / f"{name}.toml"
-        files[name].write_text(P.dump_toml(params, name))
+        files[name].write_text(param_sets.dump_toml(params, name))
     args = ["compare", "--controllers", "lugre", "--out", str(tmp / "c"), "--jobs", "2",
             "--law", f"nodeadband:map={files['nodeadband']}", "--law", f"doubled:map={files['doubled']}",
             "--law", f"lugre15:lugre={files['lugre15']}"]  # fmt: skip

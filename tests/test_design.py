@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers.design import load_options
 from plant.ceps import load_params
 from plant.friction import frictionless, scale_friction
@@ -154,7 +154,9 @@ def test_nmpc_stays_stable_at_30_percent_friction_mismatch_and_tenfold_noise(nom
 def _raised(scenario, k: float):
     base = with_noise(load_params(), scenario.sensors)
     f = base.worm.mesh.friction
-    return P.replace(base, **{"worm.mesh.friction.mu_c": k * f.mu_c, "worm.mesh.friction.mu_ba": k * f.mu_ba})
+    return param_sets.replace(
+        base, **{"worm.mesh.friction.mu_c": k * f.mu_c, "worm.mesh.friction.mu_ba": k * f.mu_ba}
+    )
 
 
 def test_lugre_designed_for_worm_friction_raised_by_a_quarter_removes_60_percent(scenario):
@@ -183,7 +185,7 @@ def test_ekf_rack_force_tracks_the_true_rack_force(nominal, scenario):
     true rack force's range over the last period (the rack spring's force, plant output F_load)."""
     p, des = nominal
     L = scenario.lissajous
-    pp = P.replace(p, **{"rack_port.k_ld": L.load.k_ld, "rack_port.c_ld": L.load.c_ld})
+    pp = param_sets.replace(p, **{"rack_port.k_ld": L.load.k_ld, "rack_port.c_ld": L.load.c_ld})
     w = 2 * math.pi * F_TABLE
     ts = simulate(
         pp,

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from ceps_ctrl import fncache
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import design, production, registry
 from plant.ceps import load_params
 
@@ -50,7 +50,7 @@ def _design_both(name: str, opts) -> tuple[design.Design, design.Design]:
 @pytest.mark.parametrize("name", ["map", "comp"])
 def test_cached_design_equals_the_rebuilt_one(name):
     opts = design.load_options()
-    opts = P.replace(
+    opts = param_sets.replace(
         opts,
         **{"points.T_tb": (3.0,), "points.v_veh": (0.0,), "production.inertia_fractions": (0.25,),
            "production.K_td": (0.0, 0.01)},

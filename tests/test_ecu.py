@@ -11,11 +11,9 @@ import numpy as np
 import pytest
 from quick_laws import quick_laws
 
-from ceps_ctrl import ecu
-from ceps_ctrl import export_c as EC
-from ceps_ctrl import export_host as EH
+from ceps_ctrl import ecu, export_c, export_host
 from plant.ceps import load_params
-from studies import sequences as S
+from studies import sequences
 
 REASON = ecu.missing_tools()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"ECU check skipped: {REASON}")
@@ -26,7 +24,7 @@ N_STEPS = 300
 def setup():
     plant = load_params()
     laws = quick_laws(plant)
-    return laws, S.record(plant, laws["map"], names=("lissajous",))["lissajous"]
+    return laws, sequences.record(plant, laws["map"], names=("lissajous",))["lissajous"]
 
 
 @pytest.mark.parametrize("name", ["map", "static"])
@@ -38,11 +36,11 @@ def test_law_on_the_emulated_cortex_m4f(setup, tmp_path, name):
     of the law's own frames."""
     laws, seq = setup
     law = laws[name]
-    c = EC.export_law(law.model, law.params, law.xc0(), name, "single")
+    c = export_c.export_law(law.model, law.params, law.xc0(), name, "single")
     build = ecu.compile_law(c, tmp_path / "arm")
-    U = np.float32(S.inputs(seq, law.model.input_names)[:N_STEPS]).astype(float)
+    U = np.float32(sequences.inputs(seq, law.model.input_names)[:N_STEPS]).astype(float)
     run = ecu.run(c, build, U, timeout=120)
-    host = EH.replay(EH.build(c, tmp_path / "host"), c, U)
+    host = export_host.replay(export_host.build(c, tmp_path / "host"), c, U)
     scale = np.maximum(np.max(np.abs(host), axis=0), 1.0)
     assert np.all(run.status == 0)
     assert np.max(np.abs(run.y - host) / scale) <= 1e-6
@@ -59,6 +57,6 @@ def test_law_on_the_emulated_cortex_m4f(setup, tmp_path, name):
 def test_double_precision_is_refused_for_the_fpu(setup, tmp_path):
     laws, _ = setup
     law = laws["map"]
-    c = EC.export_law(law.model, law.params, law.xc0(), "map", "double")
+    c = export_c.export_law(law.model, law.params, law.xc0(), "map", "double")
     with pytest.raises(Exception, match="single"):
         ecu.compile_law(c, tmp_path)

@@ -147,12 +147,11 @@ def test_covariance_stays_symmetric_positive_definite_on_the_plant_model():
     triangle, so symmetric by construction) is positive definite after the correction (Cholesky
     succeeds) and after the prediction (its correlation matrix, scale-free, has a Cholesky factor,
     a smallest eigenvalue above 0 and no correlation beyond 1)."""
-    from controllers import estimator, registry
-    from controllers import standard_map as SM
+    from controllers import estimator, registry, standard_map
     from plant.ceps import load_params
 
     p = load_params()
-    mp = SM.load_params()
+    mp = standard_map.load_params()
     Ts = 1.0 / mp.sample_rate
     ek = estimator.ekf(Ts)
     r, q = estimator.noise_vectors(ek, estimator.design_noise(p, mp, registry.load_tuning("ekf").estimator))

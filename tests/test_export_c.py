@@ -15,13 +15,12 @@ import numpy as np
 import pytest
 from quick_laws import NOISE, nmpc_params, quick_laws
 
-from ceps_ctrl import export_c as EC
-from ceps_ctrl import export_host as EH
-from ceps_ctrl import params as P
+from ceps_ctrl import export_c, export_host
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
-from controllers import nmpc as NM
+from controllers import nmpc
 from plant.ceps import load_params
-from studies import sequences as S
+from studies import sequences
 from studies.cli import main
 
 LAWS = ("map", "comp", "static", "lugre", "ekf", "nmpc")
@@ -30,7 +29,7 @@ OPT = "-O1"  # the tests compile for speed; the ECU check builds with -O2
 
 @pytest.fixture(scope="module")
 def plant():
-    return P.replace(load_params(), **NOISE)
+    return param_sets.replace(load_params(), **NOISE)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +40,7 @@ def laws(plant):
 @pytest.fixture(scope="module")
 def recorded(plant, laws):
     """The sequences of the map's closed loop: every sensor channel, so every law can read them."""
-    return S.record(plant, laws["map"])
+    return sequences.record(plant, laws["map"])
 
 
 def _rel_error(Y: np.ndarray, R: np.ndarray) -> float:
@@ -56,9 +55,9 @@ def builds(laws, tmp_path_factory):
     """Each law exported in double precision (parameters baked in) and compiled."""
     out = {}
     for name, law in laws.items():
-        prefix = EC.c_identifier(name)  # lugre-ff is no C identifier
-        c = EC.export_law(law.model, law.params, law.xc0(), prefix, "double", "baked", title=name)
-        out[name] = (c, EH.build(c, tmp_path_factory.mktemp(f"c_{name}"), OPT))
+        prefix = export_c.c_identifier(name)  # lugre-ff is no C identifier
+        c = export_c.export_law(law.model, law.params, law.xc0(), prefix, "double", "baked", title=name)
+        out[name] = (c, export_host.build(c, tmp_path_factory.mktemp(f"c_{name}"), OPT))
     return out
 
 
@@ -70,10 +69,10 @@ def test_exported_law_matches_the_python_law_to_1e_9(laws, recorded, builds, nam
     law = laws[name]
     c, so = builds[name]
     m = law.model
-    for seq in S.NAMES:
-        U = S.inputs(recorded[seq], m.input_names)
-        R = EH.python_replay(m.F, law.xc0(), U, law.pc)
-        Y = EH.replay(so, c, U)
+    for seq in sequences.NAMES:
+        U = sequences.inputs(recorded[seq], m.input_names)
+        R = export_host.python_replay(m.F, law.xc0(), U, law.pc)
+        Y = export_host.replay(so, c, U)
         assert Y.shape == R.shape and len(U) >= 500
         assert _rel_error(Y, R) <= 1e-9, seq
 
@@ -83,11 +82,11 @@ def test_replay_check_sees_a_changed_input(laws, recorded, builds):
     the map's current target far beyond 1e-9 of its magnitude."""
     law = laws["map"]
     c, so = builds["map"]
-    U = S.inputs(recorded["lissajous"], law.model.input_names)
-    R = EH.python_replay(law.model.F, law.xc0(), U, law.pc)
+    U = sequences.inputs(recorded["lissajous"], law.model.input_names)
+    R = export_host.python_replay(law.model.F, law.xc0(), U, law.pc)
     U2 = U.copy()
     U2[200, 0] += NOISE["sensors.T_tb.quant"]
-    assert _rel_error(EH.replay(so, c, U2), R) > 1e-6
+    assert _rel_error(export_host.replay(so, c, U2), R) > 1e-6
 
 
 @pytest.mark.parametrize("name", LAWS)
@@ -119,10 +118,10 @@ def test_single_precision_references_no_double_libm(laws, tmp_path, name):
     build of the same law calls the double ones (so the check can fail)."""
     law = laws[name]
     for prec in ("double", "single"):
-        c = EC.export_law(law.model, law.params, law.xc0(), name, prec)
-        so = EH.build(c, tmp_path / prec, OPT)
+        c = export_c.export_law(law.model, law.params, law.xc0(), name, prec)
+        so = export_host.build(c, tmp_path / prec, OPT)
         obj = so.parent / (c.sources[1].rsplit(".", 1)[0] + ".o")
-        found = EC.double_symbols(obj)
+        found = export_c.double_symbols(obj)
         if prec == "double":
             assert "exp" in found and "sqrt" in found
         else:
@@ -133,11 +132,11 @@ def test_single_precision_follows_the_double_law(laws, recorded, tmp_path):
     """The float build of the EKF law on the Lissajous sequence stays within 1e-3 of the double
     law's current target (relative to its magnitude): float rounding (6e-8), not a wrong formula."""
     law = laws["ekf"]
-    c = EC.export_law(law.model, law.params, law.xc0(), "ekf", "single")
-    so = EH.build(c, tmp_path, OPT)
-    U = S.inputs(recorded["lissajous"], law.model.input_names)
-    R = EH.python_replay(law.model.F, law.xc0(), U, law.pc)
-    Y = EH.replay(so, c, U)
+    c = export_c.export_law(law.model, law.params, law.xc0(), "ekf", "single")
+    so = export_host.build(c, tmp_path, OPT)
+    U = sequences.inputs(recorded["lissajous"], law.model.input_names)
+    R = export_host.python_replay(law.model.F, law.xc0(), U, law.pc)
+    Y = export_host.replay(so, c, U)
     k = law.model.output_names.index("i_tgt")
     assert 1e-9 < _rel_error(Y[:, [k]], R[:, [k]]) <= 1e-3
 
@@ -145,16 +144,16 @@ def test_single_precision_follows_the_double_law(laws, recorded, tmp_path):
 def test_single_precision_refuses_a_double_qp_library(plant):
     """The NMPC with daqp (a double-precision library) cannot be exported in single precision;
     the message names the solver and the way out."""
-    law = NM.law(nmpc_params(plant))
+    law = nmpc.law(nmpc_params(plant))
     with pytest.raises(CepsError, match="daqp.*qrqp"):
-        EC.export_law(law.model, law.params, law.xc0(), "nmpc", "single")
+        export_c.export_law(law.model, law.params, law.xc0(), "nmpc", "single")
 
 
 def test_nmpc_with_qrqp_in_single_precision_calls_float_functions_only(plant, tmp_path):
-    law = NM.law(nmpc_params(plant, **{"qp.solver": "qrqp"}))
-    c = EC.export_law(law.model, law.params, law.xc0(), "nmpc", "single")
-    so = EH.build(c, tmp_path, "-O0")
-    assert EC.double_symbols(so.parent / "nmpc_casadi_single.o") == []
+    law = nmpc.law(nmpc_params(plant, **{"qp.solver": "qrqp"}))
+    c = export_c.export_law(law.model, law.params, law.xc0(), "nmpc", "single")
+    so = export_host.build(c, tmp_path, "-O0")
+    assert export_c.double_symbols(so.parent / "nmpc_casadi_single.o") == []
 
 
 def test_parameter_struct_runs_the_set_it_is_given(laws, recorded, tmp_path):
@@ -163,7 +162,7 @@ def test_parameter_struct_runs_the_set_it_is_given(laws, recorded, tmp_path):
     the step reads them."""
     law = laws["map"]
     m = law.model
-    c = EC.export_law(m, law.params, law.xc0(), "map", "double", "struct")
+    c = export_c.export_law(m, law.params, law.xc0(), "map", "double", "struct")
     assert "double damping_K_d;  /* [N*m*s/rad]" in c.files["map.h"]
     # a second entry point that runs with K_d doubled, through the documented struct
     extra = """
@@ -184,11 +183,14 @@ int map_replay_kd2(int n, const double* U, double* Y) {
   return 0;
 }
 """
-    c = EC.CLaw(**{**c.__dict__, "files": {**c.files, "map_kd2.c": extra},
+    c = export_c.CLaw(**{**c.__dict__, "files": {**c.files, "map_kd2.c": extra},
                    "sources": (*c.sources, "map_kd2.c")})  # fmt: skip
-    so = EH.build(c, tmp_path, OPT)
-    U = S.inputs(recorded["lissajous"], m.input_names)
-    assert _rel_error(EH.replay(so, c, U), EH.python_replay(m.F, law.xc0(), U, law.pc)) <= 1e-12
+    so = export_host.build(c, tmp_path, OPT)
+    U = sequences.inputs(recorded["lissajous"], m.input_names)
+    assert (
+        _rel_error(export_host.replay(so, c, U), export_host.python_replay(m.F, law.xc0(), U, law.pc))
+        <= 1e-12
+    )
     import ctypes
 
     lib = ctypes.CDLL(str(so))
@@ -196,9 +198,9 @@ int map_replay_kd2(int n, const double* U, double* Y) {
     Y = np.zeros((len(U), 2))
     Uc = np.ascontiguousarray(U)
     assert lib.map_replay_kd2(len(U), Uc.ctypes.data_as(dbl), Y.ctypes.data_as(dbl)) == 0
-    kd2 = P.replace(law.params, **{"damping.K_d": 2 * law.params.damping.K_d})
-    R2 = EH.python_replay(m.F, law.xc0(), U, m.pvec(kd2))
-    R1 = EH.python_replay(m.F, law.xc0(), U, law.pc)
+    kd2 = param_sets.replace(law.params, **{"damping.K_d": 2 * law.params.damping.K_d})
+    R2 = export_host.python_replay(m.F, law.xc0(), U, m.pvec(kd2))
+    R1 = export_host.python_replay(m.F, law.xc0(), U, law.pc)
     assert _rel_error(Y, R2) <= 1e-12 < _rel_error(R1, R2)
 
 
@@ -206,9 +208,9 @@ def test_cli_exports_a_law_from_its_toml(laws, tmp_path, capsys):
     """``export c map --tuning map.toml`` writes the four files with the parameters of the TOML
     (a changed boost limit appears in the generated constants)."""
     law = laws["map"]
-    changed = P.replace(law.params, T_max=33.25)
+    changed = param_sets.replace(law.params, T_max=33.25)
     toml = tmp_path / "map.toml"
-    toml.write_text(P.dump_toml(changed))
+    toml.write_text(param_sets.dump_toml(changed))
     out = tmp_path / "c"
     assert main(["export", "c", "map", "--tuning", str(toml), "--out", str(out)]) == 0
     # beside them, the folder's record of what ceps-ctrl wrote there (ceps_ctrl.results.OWNERSHIP)

@@ -10,7 +10,7 @@ import pytest
 from quick_laws import quick_laws
 
 from ceps_ctrl import export_host
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import standard_map
 from plant.ceps import load_params
 from studies.compare import bench
@@ -49,7 +49,7 @@ def test_a_torque_step_ramps_the_current_at_the_rate_limit(laws, name):
     mp = law.params if name == "map" else law.params.map
     T_tb = np.r_[np.zeros(5), np.full(400, T_STEP)]
     step = mp.di_max / mp.sample_rate
-    free_params = P.replace(law.params, **{("di_max" if name == "map" else "map.di_max"): 1e12})
+    free_params = param_sets.replace(law.params, **{("di_max" if name == "map" else "map.di_max"): 1e12})
     free = _replay(law.spec.law(free_params, law.name), T_tb)
     limited = _replay(law, T_tb)
     assert np.max(np.abs(np.diff(free))) > 1.5 * step  # the step the limit is for

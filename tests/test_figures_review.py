@@ -21,10 +21,9 @@ def test_motor_quadrants_flags_currents_beyond_the_limit_and_marks_the_closed_fo
     """Beyond the no-load speed the back-EMF exceeds the supply: |i_m| passes i_max. Those samples are
     drawn dotted (and only those, the joins aside), the region shaded, the peak current reported, and
     the closed-form points are markers at their coordinates."""
-    from studies.standard import motor_quadrants as MQ
-
-    sc = MQ.STUDY.scenario({"speeds": 41})
-    res = MQ.run(StudyContext(plant=plant, scenario=sc, progress=False))
+    from studies.standard import motor_quadrants
+    sc = motor_quadrants.STUDY.scenario({"speeds": 41})
+    res = motor_quadrants.run(StudyContext(plant=plant, scenario=sc, progress=False))
     ax = res.figures["quadrants"].axes[0]
     i_max = plant.power_stage.i_max
     cols = res.tables["quadrants"].columns
@@ -39,7 +38,7 @@ def test_motor_quadrants_flags_currents_beyond_the_limit_and_marks_the_closed_fo
         assert dotted.get_linestyle() == ":"
         assert np.all(np.isfinite(np.asarray(dotted.get_ydata(), float)[over]))
     assert res.metrics["peak_current"].value > 2 * i_max
-    cf = MQ.closed_forms(plant)
+    cf = motor_quadrants.closed_forms(plant)
     circles = [ln for ln in ax.lines if ln.get_marker() == "o" and len(ln.get_xdata()) == 1]
     points = sorted((float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in circles)
     want = sorted([(0.0, 1.0), (1.0, 0.0), (cf["omega_c"] / cf["omega_0"], 1.0)])
@@ -50,10 +49,9 @@ def test_motor_quadrants_flags_currents_beyond_the_limit_and_marks_the_closed_fo
 def test_rack_efficiency_draws_the_deviation_from_both_closed_forms(plant):
     """The closed forms lie within a few per cent of the model, hidden under its curves: a second panel
     draws model / closed form - 1 [%] for both, and its values are the table's."""
-    from studies.standard import rack_efficiency as RE
-
-    sc = RE.STUDY.scenario({"loads": [500.0, 2000.0, 8000.0]})
-    res = RE.run(StudyContext(plant=plant, scenario=sc, progress=False))
+    from studies.standard import rack_efficiency
+    sc = rack_efficiency.STUDY.scenario({"loads": [500.0, 2000.0, 8000.0]})
+    res = rack_efficiency.run(StudyContext(plant=plant, scenario=sc, progress=False))
     fig = res.figures["efficiency"]
     assert len(fig.axes) == 2
     dev = fig.axes[1]
@@ -62,7 +60,7 @@ def test_rack_efficiency_draws_the_deviation_from_both_closed_forms(plant):
     lines = {ln.get_label(): ln for ln in dev.lines}
     for k, what in (("fwd", "forward"), ("back", "backward")):
         for ref in ("mesh", "guide"):
-            y = np.asarray(lines[f"{what}: model / {RE.REF_NAMES[ref]} - 1"].get_ydata(), float)
+            y = np.asarray(lines[f"{what}: model / {rack_efficiency.REF_NAMES[ref]} - 1"].get_ydata(), float)
             want = 100 * (d[f"eta_{k}"] / d[f"eta_{k}_{ref}"] - 1)
             ok = d[f"valid_{k}"] > 0.5
             assert np.allclose(y[ok], want[ok])
@@ -105,12 +103,11 @@ def test_motor_steps_window_shows_the_ring_decay_and_names_it(plant):
     """The rotor on the coupling rings at sqrt(k / J_m) / 2 pi for about 1 / (zeta w) seconds: the window
     is long enough for it to die down (the last tenth of the run within 10 % of the first swing), and
     the figure says what the ring is and that the coupling damping is an assumed value."""
-    from studies.standard import motor_steps as MS
-
-    sc = MS.STUDY.scenario({"steps": [1.0]})
-    f0, z0 = MS.coupling_mode(plant)
+    from studies.standard import motor_steps
+    sc = motor_steps.STUDY.scenario({"steps": [1.0]})
+    f0, z0 = motor_steps.coupling_mode(plant)
     assert sc.duration > 2.0 / (z0 * 2 * math.pi * f0)
-    res = MS.run(StudyContext(plant=plant, scenario=sc, progress=False))
+    res = motor_steps.run(StudyContext(plant=plant, scenario=sc, progress=False))
     y = res.tables["steps"].columns["T_ml_p1"]
     dev = np.abs(y - y[-len(y) // 10:].mean())
     first = dev[: len(y) // 5].max()

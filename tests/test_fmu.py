@@ -18,10 +18,10 @@ import zipfile
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
-from controllers import standard_map as SM
+from ceps_ctrl import params as param_sets
+from controllers import standard_map
 from plant.ceps import load_params
-from studies import scenario as S
+from studies import scenario as sim_scenario
 from studies.cli import main
 from studies.runner import simulate
 
@@ -37,7 +37,7 @@ def fmus(tmp_path_factory):
     """Both FMUs written by the CLI from the shipped set (the map from its TOML)."""
     d = tmp_path_factory.mktemp("fmu")
     toml = d / "map.toml"
-    toml.write_text(P.dump_toml(SM.load_params()))
+    toml.write_text(param_sets.dump_toml(standard_map.load_params()))
     with_law, plant_only = d / "ceps_map.fmu", d / "ceps_plant.fmu"
     assert main(["export", "fmu", "--law", "map", "--tuning", str(toml), "--out", str(with_law)]) == 0
     assert main(["export", "fmu", "--out", str(plant_only)]) == 0
@@ -47,9 +47,16 @@ def fmus(tmp_path_factory):
 @pytest.fixture(scope="module")
 def native():
     """The sine-steer scenario run natively with the map (as ``ceps-ctrl simulate`` runs it)."""
-    sc = S.load(SINE)
-    p = P.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
-    ts = simulate(p, SM.law(), sc.duration, S.profiles(sc), sc.driver_port, S.sim_options(sc))
+    sc = sim_scenario.load(SINE)
+    p = param_sets.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld, "rack_port.c_ld": sc.rack.c_ld})
+    ts = simulate(
+        p,
+        standard_map.law(),
+        sc.duration,
+        sim_scenario.profiles(sc),
+        sc.driver_port,
+        sim_scenario.sim_options(sc),
+    )
     return sc, ts
 
 
@@ -86,8 +93,8 @@ def test_simulate_fmu_matches_the_native_sine_steer_run(fmus, native, kind):
     """Every 1 ms output step of the 10 s run within 1e-6 rad of the native wheel angle; the rack
     spring of the scenario set through the FMU's tunable parameters."""
     sc, ts = native
-    Ts = SM.law().model.Ts
-    prof = S.profiles(sc)(ts.t)
+    Ts = standard_map.law().model.Ts
+    prof = sim_scenario.profiles(sc)(ts.t)
     names = ["T_drv", "F_ld", "v_veh"] if kind == "law" else ["T_drv", "i_tgt", "F_ld", "v_veh"]
     res = fmpy.simulate_fmu(
         str(fmus[kind]), stop_time=sc.duration - Ts, output_interval=Ts, input=_inputs(ts, prof, names),
@@ -104,7 +111,7 @@ def test_a_parameter_changed_between_steps_takes_effect_in_the_steps_parametric_
     (ceps_ctrl.fmu.split_step). Set from FMPy between two doSteps (at 0.1 s, the plant still at
     rest, the driver's sine starting then), the run equals the native one with that constant from
     the start to 1e-9 rad, and differs from the shipped constant's run by far more."""
-    Ts, t_on, duration, T0, f = SM.law().model.Ts, 0.1, 0.6, 3.0, 1.0
+    Ts, t_on, duration, T0, f = standard_map.law().model.Ts, 0.1, 0.6, 3.0, 1.0
     k_t = 1.3 * load_params().motor.k_t
     n = int(round(duration / Ts))
 
@@ -127,10 +134,13 @@ def test_a_parameter_changed_between_steps_takes_effect_in_the_steps_parametric_
     fmu.freeInstance()
 
     def run(p):
-        return simulate(p, SM.law(), duration, lambda t: {"T_drv": torque(t), "F_ld": 0 * t, "v_veh": 0 * t},
-                        options=S.sim_options(S.load(SINE)))  # fmt: skip
+        def inputs(t):
+            return {"T_drv": torque(t), "F_ld": 0 * t, "v_veh": 0 * t}
 
-    ref = run(P.replace(load_params(), **{"motor.k_t": k_t}))
+        return simulate(p, standard_map.law(), duration, inputs,
+                        options=sim_scenario.sim_options(sim_scenario.load(SINE)))  # fmt: skip
+
+    ref = run(param_sets.replace(load_params(), **{"motor.k_t": k_t}))
     shipped = run(load_params())
     assert np.max(np.abs(ref["theta_sw"])) > 0.1
     assert np.max(np.abs(theta - ref["theta_sw"])) <= 1e-9
@@ -153,7 +163,7 @@ def test_step_by_step_cosimulation_with_a_rack_load_computed_in_python(fmus):
     and is near the native run with that spring inside the plant (the force lags by at most one
     sample; within 2 % of the wheel's swing)."""
     k, c, T0, f, duration = 1e6, 1e3, 3.0, 1.0, 1.5
-    Ts = SM.law().model.Ts
+    Ts = standard_map.law().model.Ts
     fmu, vr = _slave(fmus["law"])
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
@@ -176,11 +186,13 @@ def test_step_by_step_cosimulation_with_a_rack_load_computed_in_python(fmus):
         def prof(t):
             return {"T_drv": T0 * np.sin(2 * math.pi * f * t), "F_ld": force(t), "v_veh": 0 * t}
 
-        return simulate(p, SM.law(), duration, prof, options=S.sim_options(S.load(SINE)))
+        return simulate(
+            p, standard_map.law(), duration, prof, options=sim_scenario.sim_options(sim_scenario.load(SINE))
+        )
 
-    held = run(P.replace(base, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0}),
+    held = run(param_sets.replace(base, **{"rack_port.k_ld": 0.0, "rack_port.c_ld": 0.0}),
                lambda t: F[np.minimum(np.rint(t / Ts).astype(int), n - 1)])  # fmt: skip
-    inside = run(P.replace(base, **{"rack_port.k_ld": k, "rack_port.c_ld": c}), lambda t: 0 * t)
+    inside = run(param_sets.replace(base, **{"rack_port.k_ld": k, "rack_port.c_ld": c}), lambda t: 0 * t)
     assert np.max(np.abs(held["theta_sw"] - theta)) <= 1e-9
     swing = float(np.ptp(inside["theta_sw"]))
     assert swing > 0.1
@@ -241,7 +253,7 @@ def test_fmu_binary_runs_from_c_without_python(fmus, tmp_path):
     exe = tmp_path / "master"
     subprocess.run(["gcc", "-O1", str(tmp_path / "master.c"), "-o", str(exe), "-ldl", "-lm"], check=True)
     vr = {x.name: x.valueReference for x in md.modelVariables}
-    Ts, n = SM.law().model.Ts, 300
+    Ts, n = standard_map.law().model.Ts, 300
     out = subprocess.run(
         [str(exe), str(so), md.guid, str(vr["T_drv"]), str(vr["theta_sw"]), str(n), repr(Ts)],
         capture_output=True,

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import registry
 from plant.ceps import load_params
 
@@ -31,13 +31,13 @@ def test_every_law_kind_tunes_from_its_own_file_beside_the_bench():
 def test_a_design_reads_the_bench_and_its_tuning_only(law, monkeypatch):
     p = load_params()
     read = []
-    original = P.read_toml
+    original = param_sets.read_toml
 
     def recording(path):
         read.append(Path(path).resolve())
         return original(path)
 
-    monkeypatch.setattr(P, "read_toml", recording)
+    monkeypatch.setattr(param_sets, "read_toml", recording)
     registry.design(law, p)
     assert PARAMS.resolve() / "design.toml" in read
     # the bench, the law's own tuning and the shipped map every map-based law builds on

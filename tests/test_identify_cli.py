@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from plant.ceps import load_params
 from studies.cli import main
-from studies.identify import synthetic as S
+from studies.identify import synthetic
 from studies.identify.data import FORMATS, DataError, read_record, write_record
 from studies.identify.report import toml_text
 from studies.standard._rigsim import RigIntegration
@@ -109,16 +109,16 @@ def test_describe_prints_the_format(capsys) -> None:
 
 
 def test_toml_writer_round_trips_a_parameter_set(default_params, tmp_path) -> None:
-    text = toml_text(P.to_tree(default_params), {"worm.mesh.friction.mu_c": "a comment"}, "header")
+    text = toml_text(param_sets.to_tree(default_params), {"worm.mesh.friction.mu_c": "a comment"}, "header")
     path = _write(tmp_path, text, "p.toml")
-    assert P.flatten(load_params(path)) == P.flatten(default_params)
+    assert param_sets.flatten(load_params(path)) == param_sets.flatten(default_params)
     assert "mu_c = 0.05  # a comment" in text
 
 
 def test_identify_motor_writes_a_loadable_set_with_the_estimates(default_params, tmp_path, capsys) -> None:
-    truth = P.replace(default_params, **{"motor.R_m": 0.07, "motor.L_m": 1.2e-4, "motor.k_t": 0.055})
-    rec = S.motor_record(
-        truth, [10.0, -10.0, 20.0], 0.005, 2e-5, S.Noise({"i_m": 0.05, "T_shaft": 0.005}, 7), SIM
+    truth = param_sets.replace(default_params, **{"motor.R_m": 0.07, "motor.L_m": 1.2e-4, "motor.k_t": 0.055})
+    rec = synthetic.motor_record(
+        truth, [10.0, -10.0, 20.0], 0.005, 2e-5, synthetic.Noise({"i_m": 0.05, "T_shaft": 0.005}, 7), SIM
     )
     data = write_record(tmp_path / "m.csv", FORMATS["motor"], rec.t, rec.data)
     out = tmp_path / "out"

@@ -12,12 +12,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.results import format_bytes
 from studies.cli import main
-from studies.identify import data as D
-from studies.identify import motor as M
-from studies.identify import synthetic as S
+from studies.identify import data, synthetic
+from studies.identify import motor as motor_id
 from studies.identify.data import FORMATS, DataError, read_record, write_record
 from studies.standard._rigsim import RigIntegration
 
@@ -40,7 +39,7 @@ def test_a_record_read_in_blocks_is_the_record_read_whole(tmp_path, monkeypatch)
     path = tmp_path / "r.csv"
     path.write_text(text)
     whole = read_record(path, FORMATS["motor"])
-    monkeypatch.setattr(D, "BLOCK_ROWS", 7)
+    monkeypatch.setattr(data, "BLOCK_ROWS", 7)
     blocks = read_record(path, FORMATS["motor"])
     assert np.array_equal(whole.t, blocks.t)
     for k in ("V", "i_m", "T_shaft"):
@@ -50,7 +49,7 @@ def test_a_record_read_in_blocks_is_the_record_read_whole(tmp_path, monkeypatch)
 
 
 def test_a_bad_cell_in_a_later_block_is_named_by_its_line(tmp_path, monkeypatch):
-    monkeypatch.setattr(D, "BLOCK_ROWS", 8)
+    monkeypatch.setattr(data, "BLOCK_ROWS", 8)
     lines = [HEADER] + _rows(40).splitlines()
     lines[30] = lines[30].replace(lines[30].split(",")[2], "nan", 1)  # file line 31
     lines[35] = lines[35].rsplit(",", 1)[0] + ",x"  # file line 36
@@ -68,7 +67,7 @@ def test_a_bad_cell_in_a_later_block_is_named_by_its_line(tmp_path, monkeypatch)
 
 
 def test_a_row_with_an_extra_value_in_a_block_is_refused(tmp_path, monkeypatch):
-    monkeypatch.setattr(D, "BLOCK_ROWS", 8)
+    monkeypatch.setattr(data, "BLOCK_ROWS", 8)
     lines = [HEADER] + _rows(20).splitlines()
     lines[12] += ",7"
     path = tmp_path / "r.csv"
@@ -88,11 +87,11 @@ def test_a_record_too_large_for_the_memory_is_refused_with_its_size(tmp_path, ca
     path.write_text(HEADER + "\n" + _rows(2000))
     calls = []
     monkeypatch.setattr("studies.identify.command.read_record", lambda *a, **k: calls.append(a))
-    monkeypatch.setattr(D, "available_memory", lambda: 2**20)  # 1 MiB free
-    rows, need = D.estimated_bytes(path, FORMATS["motor"])
-    assert rows == pytest.approx(2000, rel=0.02) and need == rows * 4 * D.BYTES_PER_ROW_VALUE
+    monkeypatch.setattr(data, "available_memory", lambda: 2**20)  # 1 MiB free
+    rows, need = data.estimated_bytes(path, FORMATS["motor"])
+    assert rows == pytest.approx(2000, rel=0.02) and need == rows * 4 * data.BYTES_PER_ROW_VALUE
     assert main(["identify", "motor", str(path), "--out", str(tmp_path / "o")]) == 2
-    fit = int(0.5 * 2**20 / (4 * D.BYTES_PER_ROW_VALUE))
+    fit = int(0.5 * 2**20 / (4 * data.BYTES_PER_ROW_VALUE))
     assert _errors(capsys) == [
         f"error: {path}: {format_bytes(path.stat().st_size)}, about {rows:,} rows: identifying it needs "
         f"about {format_bytes(need)} of memory, more than 50% of the 1.0 MiB available; at most about "
@@ -109,7 +108,7 @@ def test_the_winding_scan_is_the_documented_recurrence():
     t = np.cumsum(rng.uniform(1e-5, 3e-5, 60))
     V = np.where(t > t[25], 2.0, 0.3) + 0.01 * np.sin(1e4 * t)
     R, L, i0, jump = 0.06, 1.1e-4, 0.4, 0.1
-    got = np.array(ca.evalf(M.simulate_current(t, V, ca.DM(i0), ca.DM(R), ca.DM(L), jump))).ravel()
+    got = np.array(ca.evalf(motor_id.simulate_current(t, V, ca.DM(i0), ca.DM(R), ca.DM(L), jump))).ravel()
     lam = R / L
     want = [i0]
     for k in range(len(t) - 1):
@@ -125,9 +124,9 @@ def test_the_winding_scan_is_the_documented_recurrence():
 # ---------------------------------------------------------------------- what the values mean
 @pytest.fixture(scope="module")
 def motor_truth(default_params):
-    truth = P.replace(default_params, **{"motor.R_m": 0.07, "motor.L_m": 1.2e-4, "motor.k_t": 0.055})
-    return S.motor_record(truth, [10.0, -10.0, 20.0], 0.005, 2e-5,
-                          S.Noise({"i_m": 0.05, "T_shaft": 0.005}, 7), SIM)  # fmt: skip
+    truth = param_sets.replace(default_params, **{"motor.R_m": 0.07, "motor.L_m": 1.2e-4, "motor.k_t": 0.055})
+    return synthetic.motor_record(truth, [10.0, -10.0, 20.0], 0.005, 2e-5,
+                          synthetic.Noise({"i_m": 0.05, "T_shaft": 0.005}, 7), SIM)  # fmt: skip
 
 
 def test_relabelled_header_units_warn_like_params_check(tmp_path, capsys, motor_truth):
@@ -139,11 +138,13 @@ def test_relabelled_header_units_warn_like_params_check(tmp_path, capsys, motor_
     path.write_text(text)
     assert main(["identify", "motor", str(path), "--out", str(tmp_path / "out")]) == 0
     warnings = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("warning:")]
-    fitted = P.load(type(rec_plant()), P.read_toml(tmp_path / "out" / "params.toml"), plausibility=False)
+    fitted = param_sets.load(
+        type(rec_plant()), param_sets.read_toml(tmp_path / "out" / "params.toml"), plausibility=False
+    )
     assert fitted.motor.k_t == pytest.approx(0.55, rel=0.02)
     assert fitted.motor.L_m == pytest.approx(1.2e-7, rel=0.05)
-    spec_kt = P.spec_of(next(f for f in _fields(fitted.motor) if f.name == "k_t"))
-    spec_L = P.spec_of(next(f for f in _fields(fitted.motor) if f.name == "L_m"))
+    spec_kt = param_sets.spec_of(next(f for f in _fields(fitted.motor) if f.name == "k_t"))
+    spec_L = param_sets.spec_of(next(f for f in _fields(fitted.motor) if f.name == "L_m"))
     tail = "of a passenger-car C-EPS (identified: check the units in the data's header)"
     assert warnings == [
         f"warning: identified set: motor.k_t: {spec_kt.show(fitted.motor.k_t)} is outside the plausible "

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import ParameterError
 from plant.ceps import default_params_path
 from studies import file_kinds
@@ -43,7 +43,7 @@ def test_a_fifo_without_writer_does_not_block(tmp_path):
 
     def read() -> None:
         try:
-            P.read_toml(fifo)
+            param_sets.read_toml(fifo)
         except BaseException as exc:  # noqa: BLE001 (handed to the test thread)
             outcome.append(exc)
 
@@ -61,7 +61,7 @@ def test_a_fifo_without_writer_does_not_block(tmp_path):
 def test_a_huge_file_is_refused_with_its_size(tmp_path, capsys):
     big = tmp_path / "big.toml"
     with open(big, "wb") as fh:
-        fh.truncate(P.TOML_MAX_BYTES + 1024 * 1024)  # sparse: no disk used
+        fh.truncate(param_sets.TOML_MAX_BYTES + 1024 * 1024)  # sparse: no disk used
     assert main(["params", "check", str(big)]) == 2
     assert _errors(capsys) == [
         f"error: {big}: 17.0 MiB, larger than the 16.0 MiB an input of this kind may have; "
@@ -152,7 +152,7 @@ def test_a_plant_file_as_design_options_says_what_it_looks_like():
 
     file_kinds.register()
     with pytest.raises(ParameterError) as info:
-        P.load_toml(design.DesignOptions, default_params_path())
+        param_sets.load_toml(design.DesignOptions, default_params_path())
     assert len(info.value.problems) == 1
     assert info.value.problems[0].startswith(PLANT_LOOK)
     assert info.value.problems[0].endswith("not a design options file (--options)")

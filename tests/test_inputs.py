@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ceps_ctrl import closed_loop as CL
-from ceps_ctrl import params as P
+from ceps_ctrl import closed_loop
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import SimOptions
 from ceps_ctrl.errors import ParameterError, SimulationError
 from controllers import standard_map
 from plant.ceps import load_params, state_scales
 from studies import profiles as prof
-from studies import scenario as S
+from studies import scenario as sim_scenario
 from studies.cli import main
 from studies.runner import closed_loop_for, simulate
 
@@ -26,8 +26,8 @@ MiB = 1024**2
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = S.load(SCENARIO)
-    plant = P.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld})
+    sc = sim_scenario.load(SCENARIO)
+    plant = param_sets.replace(load_params(), **{"rack_port.k_ld": sc.rack.k_ld})
     return sc, plant, standard_map.law()
 
 
@@ -77,7 +77,7 @@ NO_FREQUENCY = ('frequency = "1 Hz"', 'frequency = "0 Hz"')
 
 def test_chirp_that_ends_before_it_starts_is_refused(tmp_path):
     with pytest.raises(ParameterError) as err:
-        S.load(_scenario(tmp_path, TO_CHIRP, CHIRP_0_TO_5))
+        sim_scenario.load(_scenario(tmp_path, TO_CHIRP, CHIRP_0_TO_5))
     assert err.value.problems == [
         "driver_torque.t_end: a chirp must end after it starts (t_end 1 s, t_start 2 s); "
         "allowed t_end > t_start"
@@ -86,13 +86,13 @@ def test_chirp_that_ends_before_it_starts_is_refused(tmp_path):
 
 def test_chirp_and_sine_without_a_frequency_are_refused(tmp_path):
     with pytest.raises(ParameterError) as err:
-        S.load(_scenario(tmp_path, TO_CHIRP, NO_FREQUENCY, CHIRP_TIMES))
+        sim_scenario.load(_scenario(tmp_path, TO_CHIRP, NO_FREQUENCY, CHIRP_TIMES))
     assert err.value.problems == [
         "driver_torque.f_end: a chirp from 0 Hz to 0 Hz is a constant 0; "
         "allowed frequency > 0 Hz or f_end > 0 Hz"
     ]
     with pytest.raises(ParameterError) as err:
-        S.load(_scenario(tmp_path, NO_FREQUENCY))
+        sim_scenario.load(_scenario(tmp_path, NO_FREQUENCY))
     assert err.value.problems == [
         "driver_torque.frequency: a sine needs a frequency above 0 Hz (got 0 Hz, a constant 0); "
         "allowed frequency > 0 Hz"
@@ -101,7 +101,7 @@ def test_chirp_and_sine_without_a_frequency_are_refused(tmp_path):
 
 def test_a_valid_chirp_sweeps_from_f_to_f_end():
     """Instantaneous frequency of the chirp (zero-crossing spacing) starts near f and ends near f_end."""
-    c = P.load(
+    c = param_sets.load(
         prof.DriverTorque,
         {"kind": "chirp", "amplitude": 1.0, "offset": 0.0, "frequency": 2.0, "f_end": 10.0,
          "t_start": 1.0, "t_end": 3.0},
@@ -125,9 +125,9 @@ def test_a_valid_chirp_sweeps_from_f_to_f_end():
     ],
 )
 def test_sine_at_or_above_nyquist_is_refused_by_name(tmp_path, edit, field, value):
-    sc = S.load(_scenario(tmp_path, edit))
+    sc = sim_scenario.load(_scenario(tmp_path, edit))
     with pytest.raises(ParameterError) as err:
-        S.check_inputs(sc, 1000.0)
+        sim_scenario.check_inputs(sc, 1000.0)
     assert err.value.problems == [
         f"driver_torque.{field}: {value} Hz is at or above the Nyquist frequency 500 Hz of the ECU "
         f"(rate 1000 Hz), where the sampled input aliases; allowed {field} < 500 Hz"
@@ -136,11 +136,13 @@ def test_sine_at_or_above_nyquist_is_refused_by_name(tmp_path, edit, field, valu
 
 def test_nyquist_check_is_against_the_ecu_rate(tmp_path):
     """499 Hz passes at 1 kHz; a chirp ending at 600 Hz is refused at 1 kHz, accepted at 2 kHz."""
-    S.check_inputs(S.load(_scenario(tmp_path, ('frequency = "1 Hz"', 'frequency = "499 Hz"'))), 1000.0)
-    chirp = S.load(_scenario(tmp_path, TO_CHIRP, CHIRP_TO_600))
+    sim_scenario.check_inputs(
+        sim_scenario.load(_scenario(tmp_path, ('frequency = "1 Hz"', 'frequency = "499 Hz"'))), 1000.0
+    )
+    chirp = sim_scenario.load(_scenario(tmp_path, TO_CHIRP, CHIRP_TO_600))
     with pytest.raises(ParameterError, match=r"driver_torque\.f_end: 600 Hz .* allowed f_end < 500 Hz"):
-        S.check_inputs(chirp, 1000.0)
-    S.check_inputs(chirp, 2000.0)
+        sim_scenario.check_inputs(chirp, 1000.0)
+    sim_scenario.check_inputs(chirp, 2000.0)
 
 
 def test_simulate_cli_refuses_aliasing_input_before_simulating(tmp_path, capsys, monkeypatch):
@@ -160,7 +162,7 @@ def test_angle_rate_is_the_derivative_of_the_angle():
     the one-sided ends within h/2 (Taylor remainders; the derivatives of sin are at most 1)."""
     h = 1e-3
     t = np.arange(0, 1, h)
-    v = S._rate(np.sin(t), t)
+    v = sim_scenario._rate(np.sin(t), t)
     assert np.max(np.abs(v[1:-1] - np.cos(t[1:-1]))) <= h**2 / 6 * (1 + 1e-6)
     assert abs(v[0] - 1.0) <= h / 2 and abs(v[-1] - np.cos(t[-1])) <= h / 2
 
@@ -176,11 +178,11 @@ def _need_and_available(msg: str) -> tuple[float, float]:
 def test_run_too_large_for_memory_is_refused_before_compiling(setup, monkeypatch):
     sc, plant, ctrl = setup
     cl = closed_loop_for(plant, ctrl, "torque", SimOptions())
-    monkeypatch.setattr(CL, "available_memory", lambda: 4 * MiB)
+    monkeypatch.setattr(closed_loop, "available_memory", lambda: 4 * MiB)
     monkeypatch.setattr(cl, "compile", lambda: pytest.fail("compiled although the run cannot fit"))
     m = cl.plant
     with pytest.raises(SimulationError) as err:
-        cl.run(20.0, S.profiles(sc), m.pvec(plant), ctrl.pc)
+        cl.run(20.0, sim_scenario.profiles(sc), m.pvec(plant), ctrl.pc)
     need, avail = _need_and_available(str(err.value))
     # 20 000 samples of the plant outputs alone are 20 000 * ny * 8 bytes
     assert need >= 20_000 * m.ny * 8 and avail == 4 * MiB
@@ -189,10 +191,10 @@ def test_run_too_large_for_memory_is_refused_before_compiling(setup, monkeypatch
 
 def test_the_decimation_the_message_suggests_fits(setup, monkeypatch):
     sc, plant, ctrl = setup
-    monkeypatch.setattr(CL, "available_memory", lambda: 4 * MiB)
+    monkeypatch.setattr(closed_loop, "available_memory", lambda: 4 * MiB)
     cl = closed_loop_for(plant, ctrl, "torque", SimOptions())
     with pytest.raises(SimulationError) as err:
-        cl.run(20.0, S.profiles(sc), cl.plant.pvec(plant), ctrl.pc)
+        cl.run(20.0, sim_scenario.profiles(sc), cl.plant.pvec(plant), ctrl.pc)
     k = int(re.search(r"decimate = (\d+) or more would fit", str(err.value))[1])
     assert k > 1
 
@@ -203,18 +205,18 @@ def test_the_decimation_the_message_suggests_fits(setup, monkeypatch):
         dec = closed_loop_for(plant, ctrl, "torque", SimOptions(decimate=every))
         monkeypatch.setattr(dec, "compile", lambda: (_ for _ in ()).throw(Compiled()))
         with pytest.raises(Compiled if fits else SimulationError):
-            dec.run(20.0, S.profiles(sc), dec.plant.pvec(plant), ctrl.pc)
+            dec.run(20.0, sim_scenario.profiles(sc), dec.plant.pvec(plant), ctrl.pc)
 
 
 def test_a_million_seconds_at_1_khz_is_refused_with_real_memory(setup):
     sc, plant, ctrl = setup
     cl = closed_loop_for(plant, ctrl, "torque", SimOptions())
     bound = 1e9 * cl.plant.ny * 8  # the plant outputs of 1e9 samples, at least
-    avail = CL.available_memory()
+    avail = closed_loop.available_memory()
     if avail is None or avail > bound:
         pytest.skip("this machine could hold it")
     with pytest.raises(SimulationError, match="1000000000 samples of 1e[+]06 s at 1000 Hz"):
-        cl.run(1e6, S.profiles(sc), cl.plant.pvec(plant), ctrl.pc)
+        cl.run(1e6, sim_scenario.profiles(sc), cl.plant.pvec(plant), ctrl.pc)
 
 
 def test_memory_read_from_meminfo():
@@ -222,7 +224,7 @@ def test_memory_read_from_meminfo():
     m = re.search(r"^MemAvailable:\s+(\d+) kB", text, re.M)
     if not m:
         pytest.skip("no MemAvailable here")
-    got = CL.available_memory()
+    got = closed_loop.available_memory()
     # the two reads are moments apart: the system's free memory moves a little
     assert got == pytest.approx(int(m[1]) * 1024, rel=0.05)
 
@@ -231,14 +233,14 @@ def test_memory_read_from_meminfo():
 def test_decimated_run_is_every_kth_sample_of_the_full_run(setup):
     """k = 7 (not a divisor of the 500-sample chunk), noisy torque sensor: equal bit for bit."""
     sc, plant, ctrl = setup
-    noisy = P.replace(plant, **{"sensors.T_tb.noise_std": 0.02})
+    noisy = param_sets.replace(plant, **{"sensors.T_tb.noise_std": 0.02})
     scale = state_scales(noisy)
     runs = {}
     for every in (1, 7):
         cl = closed_loop_for(noisy, ctrl, "torque", SimOptions(decimate=every))
         m = cl.plant
         runs[every] = cl.run(
-            1.3, S.profiles(sc), m.pvec(noisy), ctrl.pc, x_scale=m.vector("state", scale)
+            1.3, sim_scenario.profiles(sc), m.pvec(noisy), ctrl.pc, x_scale=m.vector("state", scale)
         )
     full, dec = runs[1], runs[7]
     assert len(full.t) == 1300 and len(dec.t) == 186  # samples 0, 7, ..., 1295
@@ -256,15 +258,15 @@ def test_chunking_does_not_change_an_angle_driven_run(setup):
     """The angle port differentiates its profile (np.gradient): chunks of 97 samples give the run
     of one chunk exactly, since each chunk's inputs are evaluated with a one-sample overlap."""
     sc, plant, ctrl = setup
-    angle = S.load(SCENARIO)
-    angle = P.replace(angle, driver_port="angle")
-    angle = P.replace(angle, **{"driver_angle.kind": "sine", "driver_angle.amplitude": 0.2,
+    angle = sim_scenario.load(SCENARIO)
+    angle = param_sets.replace(angle, driver_port="angle")
+    angle = param_sets.replace(angle, **{"driver_angle.kind": "sine", "driver_angle.amplitude": 0.2,
                                 "driver_angle.frequency": 1.0})  # fmt: skip
     runs = []
     for chunk in (97, 2000):
         cl = closed_loop_for(plant, ctrl, "angle", SimOptions(chunk=chunk))
         m = cl.plant
-        runs.append(cl.run(0.5, S.profiles(angle), m.pvec(plant), ctrl.pc))
+        runs.append(cl.run(0.5, sim_scenario.profiles(angle), m.pvec(plant), ctrl.pc))
     for name in runs[0].names():
         assert np.array_equal(runs[0][name], runs[1][name]), name
     assert np.max(np.abs(runs[0]["theta_sw"])) > 0.1  # the rig really steers
@@ -273,9 +275,9 @@ def test_chunking_does_not_change_an_angle_driven_run(setup):
 def test_bad_decimate_is_refused(setup, tmp_path):
     sc, plant, ctrl = setup
     with pytest.raises(SimulationError, match=r"decimate 0: allowed an integer >= 1"):
-        simulate(plant, ctrl, 0.1, S.profiles(sc), options=SimOptions(decimate=0))
+        simulate(plant, ctrl, 0.1, sim_scenario.profiles(sc), options=SimOptions(decimate=0))
     with pytest.raises(ParameterError, match=r"output\.decimate: 0 is out of range: allowed >= 1"):
-        S.load(_scenario(tmp_path, ("decimate = 1", "decimate = 0")))
+        sim_scenario.load(_scenario(tmp_path, ("decimate = 1", "decimate = 0")))
 
 
 def test_simulate_cli_writes_every_kth_sample(tmp_path, capsys):

@@ -17,31 +17,32 @@ import pytest
 
 from ceps_ctrl.model import Signal
 from controllers import design as bench_design
-from controllers import registry
-from controllers import standard_map as SM
+from controllers import registry, standard_map
 from controllers.base import Counter, LawSpec
 from studies.cli import main
 
 
 @dataclass(frozen=True)
 class TickParams:
-    map: SM.StandardMapParams
+    map: standard_map.StandardMapParams
 
 
-OUTPUTS = SM.OUTPUTS + (Signal("tick", "1", "1 at every ECU sample"),)
+OUTPUTS = standard_map.OUTPUTS + (Signal("tick", "1", "1 at every ECU sample"),)
 
 
 def update(xc, m, p: TickParams):
-    nxt, out = SM.update(xc, m, p.map)
+    nxt, out = standard_map.update(xc, m, p.map)
     return nxt, {**out, "tick": 1.0 + 0.0 * m.T_tb_s}
 
 
 def tick_law(params: TickParams):
-    return SM.map_law_model("tick_law", SM.STATES + SM.SLEW, OUTPUTS, TickParams, update, params.map, params)
+    return standard_map.map_law_model(
+        "tick_law", standard_map.STATES + standard_map.SLEW, OUTPUTS, TickParams, update, params.map, params
+    )
 
 
 def design(p, bench, tuning, base):
-    law = SPEC.law(TickParams(base or SM.load_params()))
+    law = SPEC.law(TickParams(base or standard_map.load_params()))
     return bench_design.Design(
         law, law.params, {"law": "tick", "gains": {}, "margins": bench_design.checked(p, law, bench.points)}
     )
@@ -53,7 +54,7 @@ SPEC = LawSpec(
     param_cls=TickParams,
     build=tick_law,
     design=design,
-    sensors=tuple(s.name for s in SM.INPUTS),
+    sensors=tuple(s.name for s in standard_map.INPUTS),
     counters=(Counter("tick", "1", "ECU samples run", per_run="sum"),),
 )
 
@@ -71,7 +72,7 @@ def test_the_toy_law_is_designed_through_its_spec(tmp_path, capsys):
     rep = json.loads((out / "tick-design.json").read_text())
     assert rep["law"] == "tick" and rep["margins"]["pass"]
     back = registry.load("tick", out / "tick.toml")
-    assert back.spec is SPEC and back.params == TickParams(SM.load_params())
+    assert back.spec is SPEC and back.params == TickParams(standard_map.load_params())
 
 
 def test_the_toy_law_is_compared_and_reports_its_counter(tmp_path):
@@ -109,7 +110,7 @@ def test_the_toy_law_is_compared_and_reports_its_counter(tmp_path):
     seconds += 2 * rh.t_pre + rh.t_ramp + rh.t_down + rh.t_hold  # the ramp and hold
     seconds += 5 * ch.amplitude / ch.rate + arm.hold_duration  # the characteristic, the hold with the arms
     seconds += (vr.t_release + vr.after) + (vr.t_pulse + vr.after)  # the vehicle's turn and pulse releases
-    fs = SM.load_params().sample_rate
+    fs = standard_map.load_params().sample_rate
     rows = {r["law"]: r for r in csv.DictReader((out / "compare" / "compare.csv").open())}
     assert list(rows) == ["map", "tick", "frictionless"]
     assert float(rows["tick"]["count_tick [1]"]) == pytest.approx(seconds * fs, abs=10)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from quick_laws import NOISE, quick_laws
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from controllers import registry
 from plant import lumped_column
@@ -22,7 +22,7 @@ from studies.runner import simulate
 
 @pytest.fixture(scope="module")
 def plant():
-    return P.replace(load_params(), **NOISE)
+    return param_sets.replace(load_params(), **NOISE)
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +93,7 @@ def test_law_toml_round_trip(built, name, tmp_path):
     parameter vector (the design command's output is loadable)."""
     law = built[name]
     path = tmp_path / f"{name}.toml"
-    path.write_text(P.dump_toml(law.params, "test"))
+    path.write_text(param_sets.dump_toml(law.params, "test"))
     back = registry.load(name, path)
     assert np.array_equal(back.pc, law.pc)
 
@@ -108,16 +108,16 @@ def test_unknown_law_names_the_known_ones(plant):
 def test_missing_sensor_fails_at_design_time_naming_it(plant):
     """The EKF reads the motor current; without a current sensor its design is refused before it
     runs, naming the channel and the key that removes it. The map does not read it."""
-    no_current = P.replace(plant, **{"sensors.i_m.fitted": "no"})
+    no_current = param_sets.replace(plant, **{"sensors.i_m.fitted": "no"})
     with pytest.raises(CepsError, match=r"i_m_s \(sensors\.i_m\.fitted = 'no'\)"):
         registry.design("ekf", no_current)
-    no_angle = P.replace(plant, **{"sensors.theta_m.fitted": "no"})
+    no_angle = param_sets.replace(plant, **{"sensors.theta_m.fitted": "no"})
     with pytest.raises(CepsError, match="theta_m_s"):
         registry.design("map", no_angle)
 
 
 def test_missing_sensor_fails_at_run_time(plant, built):
-    no_current = P.replace(plant, **{"sensors.i_m.fitted": "no"})
+    no_current = param_sets.replace(plant, **{"sensors.i_m.fitted": "no"})
     with pytest.raises(CepsError, match="i_m_s"):
         simulate(no_current, built["ekf"], 0.01, lambda t: {"T_drv": 0 * t, "F_ld": 0 * t, "v_veh": 0 * t})
 

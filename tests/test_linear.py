@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ceps_ctrl import lugre
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError, SignalError
 from ceps_ctrl.linearize import (
     drop_conserved,
@@ -27,7 +27,7 @@ from ceps_ctrl.linearize import (
 from ceps_ctrl.operating_point import OperatingPointError, SteadySpec, find_steady
 from ceps_ctrl.smooth import abs_s
 from controllers import standard_map
-from plant import operating_points as OP
+from plant import operating_points
 from plant.ceps import ceps_model, load_params, state_scales
 from plant.friction import frictionless
 from plant.sensors import SENSOR_SOURCES
@@ -47,12 +47,12 @@ def ctrl():
 
 @pytest.fixture(scope="module")
 def points(plant, ctrl):
-    loop = OP.controller_loop(ctrl.model, ctrl.pc, 200)
+    loop = operating_points.controller_loop(ctrl.model, ctrl.pc, 200)
     return {
-        "rest": OP.at_rest(plant, T_drv=1.5),
-        "rest_cl": OP.at_rest(plant, T_drv=2.5, controller=loop),
-        "sliding": OP.sliding(plant, 3.0, T_drv=2.0),
-        "sliding_cl": OP.sliding(plant, -3.0, T_drv=-2.0, controller=loop, theta_sw=0.4),
+        "rest": operating_points.at_rest(plant, T_drv=1.5),
+        "rest_cl": operating_points.at_rest(plant, T_drv=2.5, controller=loop),
+        "sliding": operating_points.sliding(plant, 3.0, T_drv=2.0),
+        "sliding_cl": operating_points.sliding(plant, -3.0, T_drv=-2.0, controller=loop, theta_sw=0.4),
     }
 
 
@@ -142,7 +142,7 @@ def test_rest_regime_is_presliding_spring(plant, points):
     assert all(r == "rest" for r in op.regime.values())
     # the conserved combinations (bristle minus slip) are the eigenvalues at 0
     n_zero = sum(abs(md.lam) < 1e-6 for md in modes(G))
-    assert G.nstates - drop_conserved(G).nstates == n_zero >= len(OP.bristles(m)) - 1
+    assert G.nstates - drop_conserved(G).nstates == n_zero >= len(operating_points.bristles(m)) - 1
 
 
 def test_sliding_regime_is_stribeck_slope(plant, points):
@@ -194,7 +194,7 @@ def test_operating_point_with_controller_balances_assist(plant, ctrl, points):
 
 def test_operating_point_errors(plant):
     with pytest.raises(OperatingPointError, match="k_ld"):
-        OP.sliding(P.replace(plant, **{"rack_port.k_ld": 1e5}), 1.0)
+        operating_points.sliding(param_sets.replace(plant, **{"rack_port.k_ld": 1e5}), 1.0)
     m = ceps_model("torque")
     spec = SteadySpec(
         fixed_states={"theta_sw": 0.0},
@@ -218,7 +218,7 @@ def test_rigid_limit_hands_off_mode(plant):
     """Friction off: the lowest oscillation is the steering wheel on the torsion bar against the
     reflected column, motor and rack inertia, ``w^2 = k_tb (1/J_sw + 1/J_rest)``."""
     pf = frictionless(plant, 1e-9)
-    G = plant_linear(pf, OP.at_rest(pf), "torque")
+    G = plant_linear(pf, operating_points.at_rest(pf), "torque")
     osc = [md for md in modes(G) if md.lam.imag > 1e-3 and md.f_n > 1.0]  # not the tiny presliding springs
     w, rp, ish = pf.worm, pf.rack_pinion, pf.intermediate_shaft
     J_rest = (
@@ -379,10 +379,12 @@ def test_presliding_point_loads_the_bristles_and_keeps_the_rest_linearisation(pl
     bristles relax at their rate at rest, ``-sigma0 |0|_s / g(0)`` per unit deflection."""
     m = ceps_model("torque")
     T = 0.5 * _deadband(ctrl)
-    rest = OP.at_rest(plant, T_drv=T)
-    pre = OP.presliding(plant, T, 0.5)
-    assert OP.presliding(plant, T, 0.0).u == rest.u
-    slide = OP.kinematic_guess(m, plant, 1.0, 0.0, {"T_drv": T, "F_ld": 0.0, "v_veh": 0.0, "i_tgt": 0.0})
+    rest = operating_points.at_rest(plant, T_drv=T)
+    pre = operating_points.presliding(plant, T, 0.5)
+    assert operating_points.presliding(plant, T, 0.0).u == rest.u
+    slide = operating_points.kinematic_guess(
+        m, plant, 1.0, 0.0, {"T_drv": T, "F_ld": 0.0, "v_veh": 0.0, "i_tgt": 0.0}
+    )
     for c in m.mechanism.contacts:
         f = c.params(plant)
         assert pre.x[c.state] == pytest.approx(0.5 * f.mu_ba / f.sigma0 * np.sign(slide[c.state]), rel=1e-12)
@@ -398,7 +400,7 @@ def test_presliding_point_loads_the_bristles_and_keeps_the_rest_linearisation(pl
         i = m.index("state", c.state)
         assert pre.xdot[c.state] == pytest.approx(A_rest[i, i] * pre.x[c.state], rel=1e-9, abs=1e-15)
     with pytest.raises(OperatingPointError, match="share"):
-        OP.presliding(plant, T, 1.0)
+        operating_points.presliding(plant, T, 1.0)
 
 
 def test_loop_broken_at_the_current_command_is_the_hand_block_loop(plant, ctrl, points):
@@ -456,12 +458,12 @@ def test_margins_at_rest_presliding_and_sliding_tell_the_regimes_apart(plant, ct
     more of either alone)."""
     from plant.linear import loop_margins
 
-    loop = OP.controller_loop(ctrl.model, ctrl.pc, 200, ctrl.xc0())
+    loop = operating_points.controller_loop(ctrl.model, ctrl.pc, 200, ctrl.xc0())
     T = 0.5 * _deadband(ctrl)
     points = {
-        "rest": OP.at_rest(plant, T_drv=T, controller=loop),
-        "presliding": OP.presliding(plant, T, 0.5, controller=loop),
-        "sliding": OP.sliding(plant, 3.0, T_drv=3.0, controller=loop),
+        "rest": operating_points.at_rest(plant, T_drv=T, controller=loop),
+        "presliding": operating_points.presliding(plant, T, 0.5, controller=loop),
+        "sliding": operating_points.sliding(plant, 3.0, T_drv=3.0, controller=loop),
     }
     law, pc, xc0 = ctrl.model, ctrl.pc, ctrl.xc0()
     out = {k: loop_margins(plant, law, pc, op, f_drift=0.2, xc0=xc0) for k, op in points.items()}

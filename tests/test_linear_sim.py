@@ -8,11 +8,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import SimOptions
 from controllers import standard_map
 from controllers.standard_map import load_params as load_map
-from plant import operating_points as OP
+from plant import operating_points
 from plant.ceps import ceps_model, load_params
 from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, plant_linear
 from studies.linear.margins import without_lead
@@ -33,9 +33,9 @@ def _fourier(t: np.ndarray, y: np.ndarray, f: float) -> complex:
 
 
 def test_small_signal_response_matches_bode_in_sliding():
-    p = P.replace(load_params(), **{"rack_port.c_ld": C_LD})
+    p = param_sets.replace(load_params(), **{"rack_port.c_ld": C_LD})
     m = ceps_model("torque")
-    op = OP.sliding(p, BIAS_RATE, T_drv=2.0)
+    op = operating_points.sliding(p, BIAS_RATE, T_drv=2.0)
     G = plant_linear(p, op, "torque")
     x = ca.SX.sym("x", m.nx)
     tt, A, w = ca.SX.sym("t"), ca.SX.sym("A"), ca.SX.sym("w")
@@ -70,7 +70,7 @@ def test_small_signal_response_matches_bode_in_sliding():
 
 @pytest.fixture(scope="module")
 def sliding_case():
-    p = P.replace(load_params(), **{"rack_port.c_ld": C_LD})
+    p = param_sets.replace(load_params(), **{"rack_port.c_ld": C_LD})
     spec = OperatingPointSpec(
         regime="sliding",
         driver_port="torque",
@@ -97,7 +97,7 @@ def test_margins_verdict_agrees_with_nonlinear_simulation(sliding_case, variant)
     if variant == "default":
         ctrl = standard_map.law()
     else:
-        ctrl = standard_map.law(P.replace(without_lead(load_map()), **{"damping.K_d": 0.5}))
+        ctrl = standard_map.law(param_sets.replace(without_lead(load_map()), **{"damping.K_d": 0.5}))
     op = operating_point(p, spec, ctrl)
     lp = assist_loop(p, ctrl, op, "torque", f_drift=0.2).loop
     T_drv, F_ld = op.u["T_drv"], op.u["F_ld"]

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import standard_map
-from plant import operating_points as OP
+from plant import operating_points
 from plant.ceps import load_params
 from studies.cli import main
 from studies.linear.common import plant_linear, response
@@ -153,7 +153,7 @@ def test_bode_direct_unstable_loop_is_flagged_not_drawn(plant):
     from studies.linear.margins import without_lead
     from studies.study import StudyContext
 
-    law = standard_map.law(P.replace(without_lead(load_map()), **{"damping.K_d": 0.0}))
+    law = standard_map.law(param_sets.replace(without_lead(load_map()), **{"damping.K_d": 0.0}))
     sc = bode.STUDY.scenario({"f_points": 20})
     res = bode.run(StudyContext(plant=plant, scenario=sc, law=law, progress=False))
     assert res.metrics["closed_stable"].value == 0.0 and res.metrics["closed_rho"].value > 1.0
@@ -171,18 +171,18 @@ def test_design_model_inertia_and_torsion_mode(plant):
     """Frictionless two-inertia model, assist off: the column inertia is the hand reflection
     ``J_ww + n_w^2 (J_m + J_wg) + J_u1 + J_u2 + J_p + m_r G^2`` and the wheel-on-torsion-bar
     mode is ``w^2 = k_tb (1/J_sw + 1/J_c)`` (``G = r_p cos(helix_p)/cos(helix_r)``)."""
-    from ceps_ctrl import params as P
+    from ceps_ctrl import params as param_sets
     from ceps_ctrl.linearize import linearize, modes
     from plant.ceps import design_model
     from plant.friction import frictionless
 
-    p = P.replace(frictionless(plant, 1e-9), **{"torsion_bar.c_tb": 0.0})
+    p = param_sets.replace(frictionless(plant, 1e-9), **{"torsion_bar.c_tb": 0.0})
     w, rp, ish = p.worm, p.rack_pinion, p.intermediate_shaft
     G = rp.r_p * math.cos(rp.helix_p) / math.cos(rp.helix_r)
     J_c = w.J_ww + w.n_w**2 * (p.motor.J_m + w.J_wg) + ish.J_u1 + ish.J_u2 + rp.J_p + rp.m_r * G**2
     m = design_model("two_inertia")
     assert m.mechanism.reflected_inertia("ww", p) == pytest.approx(J_c, rel=1e-12)
-    op = OP.at_rest(p, model=m, T_drv=0.0)
+    op = operating_points.at_rest(p, model=m, T_drv=0.0)
     lin = linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(p))
     f_hand = math.sqrt(p.torsion_bar.k_tb * (1 / p.steering_wheel.J_sw + 1 / J_c)) / (2 * math.pi)
     f_osc = [md.f_n for md in modes(lin) if abs(md.lam.imag) > 1.0 and md.f_n < 100.0]
@@ -196,11 +196,11 @@ def test_design_model_friction_in_sliding_matches_the_full_plant(plant):
     from plant.ceps import design_model
 
     G = plant.rack_pinion.G
-    full = OP.sliding(plant, 3.0, T_drv=2.0)
+    full = operating_points.sliding(plant, 3.0, T_drv=2.0)
     loss_full = 2.0 - full.u["F_ld"] * G
     assert loss_full > 0.5  # friction is a large part of the 2 N m
     for kind in ("two_inertia", "three_inertia"):
-        red = OP.sliding(plant, 3.0, T_drv=2.0, model=design_model(kind))
+        red = operating_points.sliding(plant, 3.0, T_drv=2.0, model=design_model(kind))
         assert 2.0 - red.u["F_ld"] * G == pytest.approx(loss_full, rel=0.02)
 
 
@@ -215,13 +215,13 @@ def test_held_wheel_static_gain_is_lever_and_full_model_loses_to_efficiency(plan
     r = plant.rack_pinion.r_p * math.cos(plant.rack_pinion.helix_p) / math.cos(plant.rack_pinion.helix_r)
     pf = frictionless(plant, 1e-9)
     m = design_model("two_inertia", "angle")
-    op = OP.at_rest(pf, "angle", model=m, F_ld=100.0)
+    op = operating_points.at_rest(pf, "angle", model=m, F_ld=100.0)
     held = linearize(m, op.x_vec(m), op.u_vec(m), m.pvec(pf))
     H = response(held, "T_sw", "F_ld", np.array([1e-3]))[0]
     assert abs(H) == pytest.approx(r, rel=1e-3)
     F_one_flank = 1.5 * plant.yoke.preload / (math.sin(plant.rack_pinion.mesh.beta) * math.cos(
         plant.rack_pinion.mesh.beta))
-    opf = OP.sliding(plant, -3.0, "angle", F_ld=F_one_flank)
+    opf = operating_points.sliding(plant, -3.0, "angle", F_ld=F_one_flank)
     assert opf.x["v_r"] < 0  # the load drives the rack back
     # well below the column's mode on the torsion bar (about 5 Hz), which would amplify
     Hf = response(plant_linear(plant, opf, "angle"), "T_sw", "F_ld", np.array([0.02]))[0]
@@ -307,7 +307,7 @@ def test_margins_figure_marks_unstable_points_and_missing_crossings(plant):
     from studies.linear import margins
     from studies.study import StudyContext
 
-    law = standard_map.law(P.replace(load_map(), **{"damping.K_d": 0.0}))
+    law = standard_map.law(param_sets.replace(load_map(), **{"damping.K_d": 0.0}))
     sc = margins.STUDY.scenario({"T_tb": [2.0, 3.0], "v_veh": [0.0, 100.0 / 3.6], "wheel": "free"})
     res = margins.run(StudyContext(plant=plant, scenario=sc, law=law, progress=False))
     fig = res.figures["margins"]
@@ -385,7 +385,7 @@ def test_margins_check_the_held_wheel_and_draw_min_1_plus_L(plant):
     assert list(held["status"]) == [margins.STABLE, margins.UNSTABLE]
     assert res.metrics["held_sliding_unstable_points"].value == 1.0
     assert res.metrics["held_sliding_pass"].value == 0.0
-    spec = P.replace(sc.op, regime="sliding", driver_port="angle", rate=-abs(sc.op.rate))
+    spec = param_sets.replace(sc.op, regime="sliding", driver_port="angle", rate=-abs(sc.op.rate))
     op = margins.held_point(plant, spec, standard_map.law(), 3.5, 0.0)
     assert plant.torsion_bar.k_tb * (op.x["theta_sw"] - op.x["theta_ww"]) == pytest.approx(3.5, abs=2e-3)
     assert op.u["F_ld"] > 0  # the rack pushes, the held wheel reacts

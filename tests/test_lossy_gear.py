@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from plant import lumped_column, operating_points
 from plant.ceps import ceps_model, design_model, load_params
 
@@ -30,7 +30,9 @@ def gear(plant):
 
 def _raised(p, k):
     f = p.worm.mesh.friction
-    return P.replace(p, **{"worm.mesh.friction.mu_c": k * f.mu_c, "worm.mesh.friction.mu_ba": k * f.mu_ba})
+    return param_sets.replace(
+        p, **{"worm.mesh.friction.mu_c": k * f.mu_c, "worm.mesh.friction.mu_ba": k * f.mu_ba}
+    )
 
 
 def test_loss_coefficients_at_the_raised_breakaway_by_hand():

@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 from quick_laws import NOISE, quick_laws
 
-from ceps_ctrl import params as P
-from controllers import ecu_effects
-from controllers import lugre_observer as LO
+from ceps_ctrl import params as param_sets
+from controllers import ecu_effects, lugre_observer
 from plant.ceps import load_params
 from studies.compare import bench
 from studies.compare import compare as comparison
@@ -27,7 +26,7 @@ from studies.standard.lissajous import bench_plant
 
 @pytest.fixture(scope="module")
 def plant():
-    return P.replace(load_params(), **NOISE)
+    return param_sets.replace(load_params(), **NOISE)
 
 
 @pytest.fixture(scope="module")
@@ -52,14 +51,14 @@ def test_the_load_estimate_meets_the_papers_positive_realness_condition(laws):
     pre, c = prm.presliding, prm.correction
     f_acc = prm.compensators.inertia.f_acc
     a = 2 * math.pi * f_acc
-    bound = LO.largest_load_bandwidth(pre, f_acc)
+    bound = lugre_observer.largest_load_bandwidth(pre, f_acc)
     assert bound == pytest.approx(pre.sigma0 * a / (pre.sigma1 * a - pre.sigma0), rel=1e-12)
     assert c.omega_L == pytest.approx(min(63.0, 0.5 * bound), rel=1e-12)  # lugre.toml's share and cap
-    assert LO.passivity(pre, f_acc, c.omega_L) >= 1.0
-    assert LO.positive_real_min(pre, f_acc, c.omega_L) >= 0.0
+    assert lugre_observer.passivity(pre, f_acc, c.omega_L) >= 1.0
+    assert lugre_observer.positive_real_min(pre, f_acc, c.omega_L) >= 0.0
     above = 1.05 * bound
-    assert LO.passivity(pre, f_acc, above) < 1.0
-    assert LO.positive_real_min(pre, f_acc, above) < 0.0
+    assert lugre_observer.passivity(pre, f_acc, above) < 1.0
+    assert lugre_observer.positive_real_min(pre, f_acc, above) < 0.0
     w = np.geomspace(1.0, 1e4, 50)
     s = 1j * w
     for wl in (c.omega_L, above):

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -17,13 +18,12 @@ import numpy as np
 import pytest
 
 from ceps_ctrl import lugre
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.codegen import compiled
 from ceps_ctrl.errors import CepsError, ParameterError
 from ceps_ctrl.rti import RTI, SOLVERS, QPSettings, split_step
 from controllers import design as bench_design
-from controllers import nmpc as NM
-from controllers import standard_map as SM
+from controllers import nmpc, standard_map
 from plant.ceps import design_model, load_params
 from plant.friction import frictionless
 from studies.runner import simulate
@@ -38,25 +38,22 @@ K_BENCH = 5e6  # the comparison's Lissajous rack spring [N/m]
 
 @pytest.fixture(scope="module")
 def plant():
-    return P.replace(load_params(), **NOISE)
+    return param_sets.replace(load_params(), **NOISE)
 
 
 @pytest.fixture(scope="module")
 def params(plant):
     """The NMPC's parameters as its design builds them (without the margin search)."""
-    params, _ = NM.design_params(plant, bench_design.load_options(), NM.load_tuning())
+    params, _ = nmpc.design_params(plant, bench_design.load_options(), nmpc.load_tuning())
     return params
 
 
 def _with(params, **changes):
-    return NM.NMPCParams(
-        params.map, params.model, params.noise, params.friction, params.presliding,
-        P.replace(params.tuning, **changes),
-    )  # fmt: skip
+    return dataclasses.replace(params, tuning=param_sets.replace(params.tuning, **changes))
 
 
 def _lissajous(plant, law, duration, amplitude=3.0, f=1.0):
-    pp = P.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
+    pp = param_sets.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
     w = 2 * math.pi * f
     return simulate(
         pp, law, duration, lambda t: {"T_drv": amplitude * np.sin(w * t), "F_ld": 0 * t, "v_veh": 0 * t}
@@ -65,7 +62,7 @@ def _lissajous(plant, law, duration, amplitude=3.0, f=1.0):
 
 @pytest.fixture(scope="module")
 def run(plant, params):
-    law = NM.law(params)
+    law = nmpc.law(params)
     return law, _lissajous(plant, law, 0.6)
 
 
@@ -92,11 +89,11 @@ def test_prediction_mechanics_are_the_frictionless_design_model(params):
     leaves); an error in the Jacobians' indexing or units shows as O(1)."""
     m = design_model("two_inertia", "torque", "lag")
     k = params.tuning.estimation.frictionless_scale
-    lin = NM._linear_fn(tuple(NM.friction_mask(params.model)))(m.pvec(params.model), k)
+    lin = nmpc._linear_fn(tuple(nmpc.friction_mask(params.model)))(m.pvec(params.model), k)
     A, B = np.array(lin[0]), np.array(lin[1])
     pf = m.pvec(frictionless(params.model, k))
     rng = np.random.default_rng(7)
-    si = [m.index("state", n) for n in NM.MECH]
+    si = [m.index("state", n) for n in nmpc.MECH]
     for _ in range(20):
         xm = rng.uniform(-1, 1, 5) * np.array([0.5, 5.0, 0.5, 5.0, 30.0])
         xm[0] = xm[2] + rng.uniform(-0.02, 0.02)  # a torsion-bar twist of at most ~3 N m
@@ -146,9 +143,9 @@ def test_rti_applies_the_currents_of_the_converged_solution(run, params):
     sign, a wrong Jacobian, no shift) misses by amps."""
     law, ts = run
     m = law.model
-    prob = NM.problem_fn(params)
-    st = NM.structure(tuple(NM.friction_mask(params.model)))
-    R = NM.rti(params.tuning.horizon.N, params.tuning.horizon.n_sub, m.Ts, NM.settings(params.tuning), st)
+    prob = nmpc.problem_fn(params)
+    st = nmpc.structure(tuple(nmpc.friction_mask(params.model)))
+    R = nmpc.rti(params.tuning.horizon.N, params.tuning.horizon.n_sub, m.Ts, nmpc.settings(params.tuning), st)
     xv = law.xc0()
     M = np.vstack([ts[n] for n in m.input_names])
     checked, worst = 0, 0.0
@@ -171,10 +168,10 @@ def test_qp_solvers_agree_on_the_condensed_problem(run, params):
     of the run, to 1e-4 A (OSQP at its tolerance 1e-6 and polished), and each passes the KKT check."""
     law, ts = run
     m = law.model
-    prob = NM.problem_fn(params)
-    st = NM.structure(tuple(NM.friction_mask(params.model)))
+    prob = nmpc.problem_fn(params)
+    st = nmpc.structure(tuple(nmpc.friction_mask(params.model)))
     N, ns = params.tuning.horizon.N, params.tuning.horizon.n_sub
-    Rs = {s: NM.rti(N, ns, m.Ts, NM.settings(params.tuning, s), st) for s in ("daqp", "qrqp", "osqp")}
+    Rs = {s: nmpc.rti(N, ns, m.Ts, nmpc.settings(params.tuning, s), st) for s in ("daqp", "qrqp", "osqp")}
     xv = law.xc0()
     M = np.vstack([ts[n] for n in m.input_names])
     for k in range(M.shape[1]):
@@ -198,7 +195,7 @@ def test_constraints_hold_on_the_full_plant_when_active(plant, params):
     no fallback; the lag voltage it asks, ``L omega_c (i_tgt - i_m) + R i_m + k_e omega_m``, stays
     below the available voltage."""
     prm = _with(params, **{"limits.i_max": 20.0, "limits.di_max": 2000.0})
-    ts = _lissajous(plant, NM.law(prm), 1.2)
+    ts = _lissajous(plant, nmpc.law(prm), 1.2)
     i = ts["ctrl.i_tgt"]
     du = 2000.0 * 1e-3
     assert np.max(np.abs(i)) <= 20.0 + 1e-5
@@ -215,23 +212,28 @@ def test_a_failing_qp_falls_back_to_the_map_and_is_counted(plant, params, run):
     """A forced QP failure: the last current ``i_prev`` set 10 A beyond the current limit with the
     rate limit at 1 A per sample makes the QP infeasible (no current within the box is reachable).
 
-    In the compiled closed loop, started in that state: the first sample's current is the standard
-    map's, ``fallback`` is 1 there and ``n_fallback`` ends at 1 (the map's current becomes the last
-    current and the QP is feasible again). Through the law's function at samples of a nominal run,
-    each forced sample gives the map's current (to 1e-12) and adds one to the counter."""
+    In the compiled closed loop, started in that state: the command heads for the standard map's
+    current at the power stage's rate limit (``di_max T_s`` per sample, the map's), ``fallback`` is 1
+    from the first sample until the command is back within the QP's reach, then 0 for good, and
+    ``n_fallback`` counts those samples. Through the law's function at samples of a nominal run,
+    each forced sample slews from the bad current towards the map's (to 1e-12) and adds one to the
+    counter."""
     prm = _with(params, **{"limits.di_max": 1000.0})
-    law = NM.law(prm)
+    law = nmpc.law(prm)
     m = law.model
     bad = prm.tuning.limits.i_max + 10.0
     xc0 = law.xc0()
     xc0[m.state_names.index("i_prev")] = bad
-    pp = P.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
+    pp = param_sets.replace(plant, **{"rack_port.k_ld": K_BENCH, "rack_port.c_ld": 0.0})
     ts = simulate(pp, law, 0.2, lambda t: {"T_drv": 3 * np.sin(2 * math.pi * t), "F_ld": 0 * t,
                                            "v_veh": 0 * t}, xc0=xc0)  # fmt: skip
-    fb = ts["ctrl.fallback"]
-    assert fb[0] == 1.0 and fb[1:].sum() == 0.0
-    assert ts["ctrl.i_tgt"][0] == ts["ctrl.i_map"][0]
-    assert float(ts["ctrl.n_fallback"][-1]) == 1.0
+    step = prm.map.di_max / prm.map.sample_rate
+    fb, i_tgt = ts["ctrl.fallback"], ts["ctrl.i_tgt"]
+    n_fb = int(fb.sum())
+    assert fb[0] == 1.0 and np.all(fb[:n_fb] == 1.0) and fb[n_fb:].sum() == 0.0
+    assert i_tgt[0] == pytest.approx(bad - step, rel=1e-12)  # the map's current is far below
+    assert np.max(np.abs(np.diff(np.r_[bad, i_tgt]))) <= step * (1 + 1e-12)
+    assert float(ts["ctrl.n_fallback"][-1]) == n_fb
     nominal, tsn = run
     M = np.vstack([tsn[n] for n in m.input_names])
     xv = nominal.xc0()
@@ -245,7 +247,8 @@ def test_a_failing_qp_falls_back_to_the_map_and_is_counted(plant, params, run):
             _, y = m.F(xf, M[:, k], law.pc)
             y = np.array(y).ravel()
             assert y[out["fallback"]] == 1.0 and y[out["n_fallback"]] == n0 + 1
-            assert abs(y[out["i_tgt"]] - y[out["i_map"]]) <= 1e-12
+            slewed = bad + np.clip(y[out["i_map"]] - bad, -step, step)
+            assert abs(y[out["i_tgt"]] - slewed) <= 1e-12
             forced += 1
         xn, _ = nominal.model.F(xv, M[:, k], nominal.pc)
         xv = np.array(xn).ravel()
@@ -253,18 +256,18 @@ def test_a_failing_qp_falls_back_to_the_map_and_is_counted(plant, params, run):
 
 
 def test_bad_tunings_are_refused_naming_the_key(params, plant, tmp_path):
-    base = P.to_tree(params.tuning)
+    base = param_sets.to_tree(params.tuning)
 
     def load(path_key, value):
-        tree = P.to_tree(params.tuning)
+        tree = param_sets.to_tree(params.tuning)
         node = tree
         *head, last = path_key.split(".")
         for h in head:
             node = node[h]
         node[last] = value
-        return P.load(NM.NMPCTuning, tree)
+        return param_sets.load(nmpc.NMPCTuning, tree)
 
-    assert P.load(NM.NMPCTuning, base) == params.tuning
+    assert param_sets.load(nmpc.NMPCTuning, base) == params.tuning
     with pytest.raises(ParameterError, match="horizon.N"):
         load("horizon.N", 0)
     with pytest.raises(ParameterError, match="weights.w_T"):
@@ -272,15 +275,19 @@ def test_bad_tunings_are_refused_naming_the_key(params, plant, tmp_path):
     with pytest.raises(ParameterError, match="weights.w_di"):
         load("weights.w_di", [1e-3, 1e-3])
     with pytest.raises(ParameterError, match="w_i"):
-        P.replace(params.tuning, **{"weights.w_i": 0.0, "weights.w_di": 0.0, "qp.reg": 0.0})
+        param_sets.replace(params.tuning, **{"weights.w_i": 0.0, "weights.w_di": 0.0, "qp.reg": 0.0})
     # a current limit below what the map needs at rest at the design torque
     opts = bench_design.load_options()
-    need = float(SM.command(SM.boost(max(opts.points.T_tb), 0.0, params.map.boost), params.map)["i_tgt"])
+    need = float(
+        standard_map.command(standard_map.boost(max(opts.points.T_tb), 0.0, params.map.boost), params.map)[
+            "i_tgt"
+        ]
+    )
     low = _with(params, **{"limits.i_max": 0.5 * need})
     with pytest.raises(CepsError, match="limits.i_max"):
-        NM.check_feasible(plant, low, max(opts.points.T_tb), 0.0)
+        nmpc.check_feasible(plant, low, max(opts.points.T_tb), 0.0)
     with pytest.raises(CepsError, match="limits.i_max"):
-        NM.design(plant, opts, low.tuning)
+        nmpc.design(plant, opts, low.tuning)
 
 
 def _toy_rti(solver: str, singular: bool = False):

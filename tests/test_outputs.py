@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ceps_ctrl import results as R
+from ceps_ctrl import results
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.results import TimeSeries
-from studies import study as ST
+from studies import study as study_mod
 from studies.cli import main
 from studies.standard._rigsim import RigIntegration
 
@@ -37,11 +37,15 @@ def _tree(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def _fake_study(tables: dict[str, list[float]]) -> tuple[ST.Study, ST.StudyContext, ST.StudyResult]:
+def _fake_study(
+    tables: dict[str, list[float]],
+) -> tuple[study_mod.Study, study_mod.StudyContext, study_mod.StudyResult]:
     tol = RigIntegration(rtol=1e-6, atol=1e-8)
-    study = ST.Study("probe", "probe study", RigIntegration, "motor-quadrants.toml", lambda ctx: None)
-    res = ST.StudyResult(tables={k: ST.Table({"x": np.array(v)}, {"x": "m"}) for k, v in tables.items()})
-    return study, ST.StudyContext(plant=tol, scenario=tol), res
+    study = study_mod.Study("probe", "probe study", RigIntegration, "motor-quadrants.toml", lambda ctx: None)
+    res = study_mod.StudyResult(
+        tables={k: study_mod.Table({"x": np.array(v)}, {"x": "m"}) for k, v in tables.items()}
+    )
+    return study, study_mod.StudyContext(plant=tol, scenario=tol), res
 
 
 @pytest.fixture
@@ -75,25 +79,25 @@ def recorded_study(monkeypatch):
     """The registry holds motor-quadrants and compare (the demo's), with their scenarios and a run
     that records its calls."""
     calls = []
-    reg = ST.registry()
+    reg = study_mod.registry()
 
     def run(ctx):
         calls.append(ctx.jobs)
-        return ST.StudyResult(tables={"t": ST.Table({"x": np.arange(3.0)}, {"x": "m"})})
+        return study_mod.StudyResult(tables={"t": study_mod.Table({"x": np.arange(3.0)}, {"x": "m"})})
 
     fakes = {n: dataclasses.replace(reg[n], run=run) for n in ("motor-quadrants", "compare")}
-    monkeypatch.setattr(ST, "registry", lambda: fakes)
+    monkeypatch.setattr(study_mod, "registry", lambda: fakes)
     return calls
 
 
 # ------------------------------------------------------- study folder ownership
 def test_rerun_replaces_the_study_files_and_drops_its_stale_ones(tmp_path):
     study, ctx, res = _fake_study({"a": [1, 2], "b": [3]})
-    folder = ST.write_result(study, ctx, res, tmp_path, "src")
+    folder = study_mod.write_result(study, ctx, res, tmp_path, "src")
     assert sorted(_tree(folder)) == ["a.csv", "b.csv", "metrics.json"]
     assert json.loads((folder / "metrics.json").read_text())["files"] == ["a.csv", "b.csv"]
     _, _, res2 = _fake_study({"a": [7, 8, 9]})
-    ST.write_result(study, ctx, res2, tmp_path, "src")
+    study_mod.write_result(study, ctx, res2, tmp_path, "src")
     # b.csv was the study's own (listed in metrics.json): a new run that no longer writes it removes it
     assert sorted(_tree(folder)) == ["a.csv", "metrics.json"]
     assert (folder / "a.csv").read_text().splitlines()[1:] == ["7", "8", "9"]
@@ -102,13 +106,13 @@ def test_rerun_replaces_the_study_files_and_drops_its_stale_ones(tmp_path):
 
 def test_foreign_files_are_named_and_nothing_is_deleted(tmp_path):
     study, ctx, res = _fake_study({"a": [1]})
-    folder = ST.write_result(study, ctx, res, tmp_path, "src")
+    folder = study_mod.write_result(study, ctx, res, tmp_path, "src")
     (folder / "my notes.txt").write_text("keep me")
     (folder / "plots").mkdir()
     (folder / "plots" / "mine.png").write_bytes(b"png")
     before = _tree(folder)
     with pytest.raises(CepsError) as err:
-        ST.write_result(study, ctx, _fake_study({"a": [5]})[2], tmp_path, "src")
+        study_mod.write_result(study, ctx, _fake_study({"a": [5]})[2], tmp_path, "src")
     msg = str(err.value)
     assert "did not write: my notes.txt, plots/" in msg and str(folder) in msg
     assert _tree(folder) == before
@@ -120,32 +124,32 @@ def test_a_folder_without_metrics_is_all_foreign(tmp_path):
     (tmp_path / "probe").mkdir()
     (tmp_path / "probe" / "a.csv").write_text("the user's own a.csv")
     with pytest.raises(CepsError, match=r"did not write: a\.csv"):
-        ST.write_result(study, ctx, res, tmp_path, "src")
+        study_mod.write_result(study, ctx, res, tmp_path, "src")
     assert (tmp_path / "probe" / "a.csv").read_text() == "the user's own a.csv"
 
 
 def test_failed_write_keeps_the_old_result_whole(tmp_path, monkeypatch):
     """A full disk while the new result is built leaves the old one byte for byte, no temporaries."""
     study, ctx, res = _fake_study({"a": [1], "b": [2]})
-    folder = ST.write_result(study, ctx, res, tmp_path, "src")
+    folder = study_mod.write_result(study, ctx, res, tmp_path, "src")
     before = _tree(folder)
-    real = R._stage
+    real = results._stage
 
     def full_disk(path, content):
         if path.name == "b.csv":
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real(path, content)
 
-    monkeypatch.setattr(R, "_stage", full_disk)
+    monkeypatch.setattr(results, "_stage", full_disk)
     with pytest.raises(CepsError, match="No space left on device"):
-        ST.write_result(study, ctx, _fake_study({"a": [5], "b": [6]})[2], tmp_path, "src")
+        study_mod.write_result(study, ctx, _fake_study({"a": [5], "b": [6]})[2], tmp_path, "src")
     assert _tree(folder) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["probe"]
 
 
 def test_results_get_the_umask(tmp_path, umask_027):
     study, ctx, res = _fake_study({"a": [1]})
-    folder = ST.write_result(study, ctx, res, tmp_path, "src")
+    folder = study_mod.write_result(study, ctx, res, tmp_path, "src")
     assert stat.S_IMODE(os.stat(folder).st_mode) == 0o750
     for f in ("a.csv", "metrics.json"):
         assert stat.S_IMODE(os.stat(folder / f).st_mode) == 0o640
@@ -158,7 +162,7 @@ def test_results_get_the_umask(tmp_path, umask_027):
 def test_umask_is_read_without_changing_it():
     old = os.umask(0o077)
     try:
-        assert R.umask() == 0o077 and R.file_mode() == 0o600 and R.dir_mode() == 0o700
+        assert results.umask() == 0o077 and results.file_mode() == 0o600 and results.dir_mode() == 0o700
         assert os.umask(0o077) == 0o077  # still set
     finally:
         os.umask(old)
@@ -168,21 +172,21 @@ def test_umask_is_read_without_changing_it():
 def test_replace_dir_swaps_a_folder_in_place(tmp_path, monkeypatch, exchange):
     """With the one-step exchange (Linux) and with the two-rename fallback (elsewhere)."""
     if not exchange:
-        monkeypatch.setattr(R, "_exchange", lambda a, b: False)
+        monkeypatch.setattr(results, "_exchange", lambda a, b: False)
     old, new = tmp_path / "res", tmp_path / ".res.new"
     old.mkdir()
     (old / "f").write_text("old")
     new.mkdir()
     (new / "f").write_text("new")
     (new / "g").write_text("new too")
-    R.replace_dir(new, old)
+    results.replace_dir(new, old)
     assert _tree(old) == {"f": b"new", "g": b"new too"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
 
 
 def test_replace_dir_fallback_puts_the_old_folder_back_on_failure(tmp_path, monkeypatch):
     """Fallback: old renamed aside, then the rename of the new one fails: the old one is back."""
-    monkeypatch.setattr(R, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(results, "_exchange", lambda a, b: False)
     old, new = tmp_path / "res", tmp_path / ".res.new"
     for d, text in ((old, "old"), (new, "new")):
         d.mkdir()
@@ -197,7 +201,7 @@ def test_replace_dir_fallback_puts_the_old_folder_back_on_failure(tmp_path, monk
 
     monkeypatch.setattr(os, "rename", rename)
     with pytest.raises(CepsError, match="cannot write"):
-        R.replace_dir(new, old)
+        results.replace_dir(new, old)
     assert len(calls) == 4  # new->old (not empty), old->aside, new->old (fails), aside->old
     assert _tree(old) == {"f": b"old"} and _tree(new) == {"f": b"new"}
 
@@ -275,10 +279,10 @@ def test_simulate_refuses_bad_out_before_simulating(tmp_path, capsys, monkeypatc
 
 
 def test_linearize_refuses_bad_out_before_linearising(tmp_path, capsys, monkeypatch):
-    import studies.linear.command as LC
+    import studies.linear.command as linear_command
 
     calls = []
-    monkeypatch.setattr(LC, "operating_point", lambda *a, **k: calls.append(a))
+    monkeypatch.setattr(linear_command, "operating_point", lambda *a, **k: calls.append(a))
     blocker = tmp_path / "file"
     blocker.write_text("x")
     assert main(["linearize", "--out", str(blocker / "o")]) == 2
@@ -297,7 +301,7 @@ def _synthetic_series(*_args, **_kw) -> TimeSeries:
 
 def _full_disk_on(monkeypatch, name: str) -> None:
     """The write of ``name`` fails part-way with ENOSPC (after some bytes went to its temporary)."""
-    real = R._stage
+    real = results._stage
 
     def stage(path, content):
         if path.name != name:
@@ -309,7 +313,7 @@ def _full_disk_on(monkeypatch, name: str) -> None:
 
         return real(path, partial)
 
-    monkeypatch.setattr(R, "_stage", stage)
+    monkeypatch.setattr(results, "_stage", stage)
 
 
 def test_simulate_full_disk_is_one_error_and_no_partial_result(tmp_path, capsys, monkeypatch):
@@ -335,16 +339,16 @@ def test_simulate_full_disk_is_one_error_and_no_partial_result(tmp_path, capsys,
 
 
 def test_write_files_is_all_or_nothing(tmp_path, monkeypatch):
-    R.write_files({tmp_path / "a": "old a"})
+    results.write_files({tmp_path / "a": "old a"})
     _full_disk_on(monkeypatch, "b")
     with pytest.raises(CepsError, match=r"cannot write .*b: No space left on device"):
-        R.write_files({tmp_path / "a": "new a", tmp_path / "b": "new b"})
-    assert {k: v for k, v in _tree(tmp_path).items() if k != R.OWNERSHIP} == {"a": b"old a"}
+        results.write_files({tmp_path / "a": "new a", tmp_path / "b": "new b"})
+    assert {k: v for k, v in _tree(tmp_path).items() if k != results.OWNERSHIP} == {"a": b"old a"}
 
 
 def test_csv_is_written_in_blocks_with_the_same_text(tmp_path, monkeypatch):
     """Block-wise formatting (for long runs) gives the rows ``%.10g`` would give in one piece."""
-    monkeypatch.setattr(R, "CSV_BLOCK_ROWS", 7)
+    monkeypatch.setattr(results, "CSV_BLOCK_ROWS", 7)
     t = np.arange(23) * 0.1
     x = np.exp(t) / 3
     csv, _ = TimeSeries(t=t, signals={"x": x}, units={"x": "m"}).write(tmp_path, "s")

@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ceps_ctrl import results as R
+from ceps_ctrl import results
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.results import TimeSeries
 from ceps_ctrl.signals import EXIT_TERMINATED
-from studies import study as ST
+from studies import study as study_mod
 from studies.cli import main
 from studies.standard._rigsim import RigIntegration
 
@@ -62,7 +62,7 @@ def test_write_files_refuses_the_users_files_naming_all_and_writes_nothing(tmp_p
     (tmp_path / "c.txt").write_text("the user's c")
     before = sorted(p.name for p in tmp_path.iterdir())
     with pytest.raises(CepsError) as err:
-        R.write_files({tmp_path / n: "new" for n in ("a.csv", "b.json", "c.txt")})
+        results.write_files({tmp_path / n: "new" for n in ("a.csv", "b.json", "c.txt")})
     assert str(err.value) == (
         f"{tmp_path} holds files that this command would replace: a.csv (not written by ceps-ctrl); "
         f"c.txt (not written by ceps-ctrl); {RULE}"
@@ -72,27 +72,27 @@ def test_write_files_refuses_the_users_files_naming_all_and_writes_nothing(tmp_p
 
 
 def test_own_files_are_replaced_and_an_edited_one_is_refused(tmp_path):
-    R.write_files({tmp_path / "a.csv": "1", tmp_path / "b.csv": "2"})
-    R.write_files({tmp_path / "a.csv": "10", tmp_path / "b.csv": "20"})  # its own: replaced
+    results.write_files({tmp_path / "a.csv": "1", tmp_path / "b.csv": "2"})
+    results.write_files({tmp_path / "a.csv": "10", tmp_path / "b.csv": "20"})  # its own: replaced
     assert (tmp_path / "a.csv").read_text() == "10"
     (tmp_path / "b.csv").write_text("21")  # the user edits one
     with pytest.raises(CepsError, match=r"b\.csv \(changed since ceps-ctrl wrote it\); a command replaces"):
-        R.write_files({tmp_path / "a.csv": "100", tmp_path / "b.csv": "200"})
+        results.write_files({tmp_path / "a.csv": "100", tmp_path / "b.csv": "200"})
     assert (tmp_path / "b.csv").read_text() == "21" and (tmp_path / "a.csv").read_text() == "10"
 
 
 def test_a_touched_but_unchanged_file_is_still_its_own(tmp_path):
     """Only the time changed (``touch``, a copy with new times): the content's SHA-256 decides."""
-    R.write_files({tmp_path / "a.csv": "same"})
+    results.write_files({tmp_path / "a.csv": "same"})
     st = os.stat(tmp_path / "a.csv")
     os.utime(tmp_path / "a.csv", ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
-    R.write_files({tmp_path / "a.csv": "next"})
+    results.write_files({tmp_path / "a.csv": "next"})
     assert (tmp_path / "a.csv").read_text() == "next"
 
 
 def test_a_crash_between_the_renames_leaves_every_file_its_own(tmp_path, monkeypatch):
     """The manifest is renamed first and lists old and new entries: whichever file each is, it is ours."""
-    R.write_files({tmp_path / "a": "old a", tmp_path / "b": "old b"})
+    results.write_files({tmp_path / "a": "old a", tmp_path / "b": "old b"})
     real = os.replace
     seen = []
 
@@ -102,23 +102,23 @@ def test_a_crash_between_the_renames_leaves_every_file_its_own(tmp_path, monkeyp
         seen.append(Path(dst).name)
         return real(src, dst)
 
-    monkeypatch.setattr(R.os, "replace", crash_before_b)
+    monkeypatch.setattr(results.os, "replace", crash_before_b)
     with pytest.raises(KeyboardInterrupt):
-        R.write_files({tmp_path / "a": "new a", tmp_path / "b": "new b"})
+        results.write_files({tmp_path / "a": "new a", tmp_path / "b": "new b"})
     monkeypatch.undo()
-    assert seen == [R.OWNERSHIP, "a"]
+    assert seen == [results.OWNERSHIP, "a"]
     assert (tmp_path / "a").read_text() == "new a" and (tmp_path / "b").read_text() == "old b"
-    R.write_files({tmp_path / "a": "third a", tmp_path / "b": "third b"})  # both still its own
+    results.write_files({tmp_path / "a": "third a", tmp_path / "b": "third b"})  # both still its own
     assert (tmp_path / "b").read_text() == "third b"
-    listed = json.loads((tmp_path / R.OWNERSHIP).read_text())["files"]
+    listed = json.loads((tmp_path / results.OWNERSHIP).read_text())["files"]
     assert sorted(listed) == ["a", "b"]
 
 
 def test_a_foreign_file_under_the_manifest_name_is_not_taken_over(tmp_path):
-    (tmp_path / R.OWNERSHIP).write_text("my notes")
+    (tmp_path / results.OWNERSHIP).write_text("my notes")
     with pytest.raises(CepsError, match="is not the list of files this program wrote there"):
-        R.write_files({tmp_path / "a": "x"})
-    assert (tmp_path / R.OWNERSHIP).read_text() == "my notes"
+        results.write_files({tmp_path / "a": "x"})
+    assert (tmp_path / results.OWNERSHIP).read_text() == "my notes"
 
 
 # ---------------------------------------------------------------------- each command, before work
@@ -139,10 +139,9 @@ def test_simulate_refuses_a_users_timeseries_before_simulating(tmp_path, capsys,
 
 
 def test_linearize_refuses_a_users_file_before_linearising(tmp_path, capsys, monkeypatch):
-    import studies.linear.command as LC
-
+    import studies.linear.command as linear_command
     calls = []
-    monkeypatch.setattr(LC, "operating_point", lambda *a, **k: calls.append(a))
+    monkeypatch.setattr(linear_command, "operating_point", lambda *a, **k: calls.append(a))
     (tmp_path / "eigenvalues.json").write_text("{}")
     assert main(["linearize", "--out", str(tmp_path)]) == 2
     assert _errors(capsys) == [
@@ -153,10 +152,9 @@ def test_linearize_refuses_a_users_file_before_linearising(tmp_path, capsys, mon
 
 
 def test_identify_refuses_a_users_params_before_reading_the_data(tmp_path, capsys, monkeypatch):
-    import studies.identify.command as IC
-
+    import studies.identify.command as command
     calls = []
-    monkeypatch.setattr(IC, "read_record", lambda *a: calls.append(a))
+    monkeypatch.setattr(command, "read_record", lambda *a: calls.append(a))
     (tmp_path / "params.toml").write_text("# my set\n")
     (tmp_path / "fit_record2.png").write_bytes(b"png")
     rec = tmp_path / "r.csv"
@@ -215,17 +213,17 @@ def test_a_dangling_link_as_out_is_refused_before_simulating(tmp_path, capsys, f
 
 
 # ---------------------------------------------------------------------- SIGTERM and stale temporaries
-def _fake_study() -> tuple[ST.Study, ST.StudyContext, ST.StudyResult]:
+def _fake_study() -> tuple[study_mod.Study, study_mod.StudyContext, study_mod.StudyResult]:
     tol = RigIntegration(rtol=1e-6, atol=1e-8)
-    study = ST.Study("probe", "probe study", RigIntegration, "motor-quadrants.toml", lambda ctx: None)
-    res = ST.StudyResult(tables={"a": ST.Table({"x": np.arange(3.0)}, {"x": "m"})})
-    return study, ST.StudyContext(plant=tol, scenario=tol), res
+    study = study_mod.Study("probe", "probe study", RigIntegration, "motor-quadrants.toml", lambda ctx: None)
+    res = study_mod.StudyResult(tables={"a": study_mod.Table({"x": np.arange(3.0)}, {"x": "m"})})
+    return study, study_mod.StudyContext(plant=tol, scenario=tol), res
 
 
 def test_sigterm_while_a_study_is_written_cleans_up_and_exits_143(tmp_path, capsys, monkeypatch):
     """SIGTERM arrives while the study's folder is being built: the temporary goes, status 143."""
     study, ctx, res = _fake_study()
-    real = ST.atomic_write
+    real = study_mod.atomic_write
 
     def write_then_terminate(path, *a, **k):
         out = real(path, *a, **k)
@@ -233,10 +231,10 @@ def test_sigterm_while_a_study_is_written_cleans_up_and_exits_143(tmp_path, caps
         os.kill(os.getpid(), signal.SIGTERM)
         return out
 
-    monkeypatch.setattr(ST, "atomic_write", write_then_terminate)
-    fake = ST.Study(study.name, study.title, RigIntegration, study.scenario_file, lambda c: res)
-    monkeypatch.setattr(ST, "registry", lambda: {"probe": fake})
-    monkeypatch.setattr(ST.Study, "scenario", lambda self, o=None: ctx.scenario)
+    monkeypatch.setattr(study_mod, "atomic_write", write_then_terminate)
+    fake = study_mod.Study(study.name, study.title, RigIntegration, study.scenario_file, lambda c: res)
+    monkeypatch.setattr(study_mod, "registry", lambda: {"probe": fake})
+    monkeypatch.setattr(study_mod.Study, "scenario", lambda self, o=None: ctx.scenario)
     rc = main(["study", "probe", "--out", str(tmp_path)])
     assert rc == EXIT_TERMINATED == 143
     err = capsys.readouterr().err
@@ -253,7 +251,7 @@ def _dead_pid() -> int:
 
 def test_temporaries_of_a_killed_run_are_removed_by_the_next_one(tmp_path):
     study, ctx, res = _fake_study()
-    host = R.temp_prefix("x").split("@")[1].rstrip(".")
+    host = results.temp_prefix("x").split("@")[1].rstrip(".")
     dead = tmp_path / f".probe.{_dead_pid()}@{host}.k3j2"
     dead.mkdir()
     (dead / "half.csv").write_text("1,2")
@@ -263,8 +261,8 @@ def test_temporaries_of_a_killed_run_are_removed_by_the_next_one(tmp_path):
     alive.mkdir()
     other_host = tmp_path / f".probe.{_dead_pid()}@elsewhere.z1"  # another machine's: not judged here
     other_host.mkdir()
-    ST.write_result(study, ctx, res, tmp_path, "src")
+    study_mod.write_result(study, ctx, res, tmp_path, "src")
     assert not dead.exists()
     assert alive.exists() and other_host.exists() and dead_file.exists()  # .other.csv is not the study's
-    R.write_files({tmp_path / "other.csv": "y"})
+    results.write_files({tmp_path / "other.csv": "y"})
     assert not dead_file.exists()

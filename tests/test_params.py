@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import ParameterError, PlausibilityWarning
 from plant.ceps import default_params_path, load_params
 from plant.parameters import CepsParams
@@ -45,7 +45,7 @@ def _tree(default_tree: dict[str, Any], **changes: Any) -> dict[str, Any]:
 def _problems(tree: dict[str, Any], cls: type = CepsParams) -> list[str]:
     """The problem lines that loading ``tree`` as ``cls`` reports (fails if it loads)."""
     with pytest.raises(ParameterError) as info:
-        P.load(cls, tree)
+        param_sets.load(cls, tree)
     return info.value.problems
 
 
@@ -74,13 +74,13 @@ def test_default_set_loads_with_expected_si_values() -> None:
 )
 def test_units_convert_to_si(default_tree: dict[str, Any], key: str, text: str, si: float) -> None:
     """A value written with a unit is converted to the field's SI unit."""
-    p = P.load(CepsParams, _tree(default_tree, **{key: text}))
+    p = param_sets.load(CepsParams, _tree(default_tree, **{key: text}))
     assert attrgetter(key)(p) == pytest.approx(si, rel=1e-12)
 
 
 def test_bare_number_is_si(default_tree: dict[str, Any]) -> None:
     """A bare number is taken to be in the field's SI unit (rad, m, N*m/rad)."""
-    p = P.load(
+    p = param_sets.load(
         CepsParams,
         _tree(default_tree, **{"worm.gamma": 0.2, "worm.r_wg": 0.012, "torsion_bar.k_tb": 150}),
     )
@@ -178,7 +178,7 @@ def test_worm_lead_at_or_below_self_locking_is_rejected(default_tree: dict[str, 
         assert problems[0].startswith("worm.gamma:")
         assert "self-locking" in problems[0]
     with pytest.warns(PlausibilityWarning, match="worm.gamma"):  # allowed, but below 5 deg
-        ok = P.load(CepsParams, _tree(default_tree, **{"worm.gamma": lock * 1.01}))
+        ok = param_sets.load(CepsParams, _tree(default_tree, **{"worm.gamma": lock * 1.01}))
     assert ok.worm.gamma == pytest.approx(lock * 1.01)
 
 
@@ -187,7 +187,7 @@ def test_invalid_toml_is_a_parameter_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("[worm]\ngamma = = 10\n")
     with pytest.raises(ParameterError) as info:
-        P.load_toml(CepsParams, bad)
+        param_sets.load_toml(CepsParams, bad)
     assert len(info.value.problems) == 1
     assert "not valid TOML" in info.value.problems[0]
     assert str(bad) in str(info.value)
@@ -198,7 +198,7 @@ def test_unreadable_file_is_a_parameter_error(tmp_path: Path, kind: str) -> None
     """A file that cannot be read (absent, or a directory) is a ParameterError naming it."""
     path = tmp_path / "absent.toml" if kind == "missing" else tmp_path
     with pytest.raises(ParameterError) as info:
-        P.load_toml(CepsParams, path)
+        param_sets.load_toml(CepsParams, path)
     expected = "cannot read file (No such file or directory)" if kind == "missing" else (
         "a folder, not a regular file; give the path of a file")
     assert info.value.problems == [expected]
@@ -208,21 +208,21 @@ def test_unreadable_file_is_a_parameter_error(tmp_path: Path, kind: str) -> None
 def test_replace_range_checks(default_tree: dict[str, Any]) -> None:
     """replace() changes a leaf in SI and range-checks it like a loaded set."""
     p = load_params()
-    q = P.replace(p, **{"torsion_bar.k_tb": 200.0})
+    q = param_sets.replace(p, **{"torsion_bar.k_tb": 200.0})
     assert q.torsion_bar.k_tb == 200.0 and p.torsion_bar.k_tb == 143.0
     with pytest.raises(ParameterError) as info:
-        P.replace(p, **{"motor.J_m": -1.0})
+        param_sets.replace(p, **{"motor.J_m": -1.0})
     assert info.value.problems[0].startswith("motor.J_m:")
     with pytest.raises(ParameterError) as info:
-        P.replace(p, **{"motor.J_x": 1.0})
+        param_sets.replace(p, **{"motor.J_x": 1.0})
     assert info.value.problems[0].startswith("motor.J_x:")
 
 
 def test_flatten_matches_leaf_order() -> None:
     """flatten() gives the float leaves in float_leaves order (the model's p vector)."""
     p = load_params()
-    names = [n for n, _ in P.float_leaves(CepsParams, p)]
-    values = P.flatten(p)
+    names = [n for n, _ in param_sets.float_leaves(CepsParams, p)]
+    values = param_sets.flatten(p)
     assert len(names) == len(values)
     assert values[names.index("worm.gamma")] == pytest.approx(math.radians(10.0))
     assert values[names.index("rack_pinion.r_p")] == pytest.approx(7.5e-3)
@@ -288,7 +288,7 @@ def test_cli_show_json_is_si_with_units(capsys: pytest.CaptureFixture[str]) -> N
     assert tree["torsion_bar"]["k_tb"]["unit"] == "N*m/rad"
     # the resolved tree is loadable again and gives the same set
     values = _values_only(tree)
-    assert P.load(CepsParams, values) == load_params()
+    assert param_sets.load(CepsParams, values) == load_params()
 
 
 def _values_only(tree: dict[str, Any]) -> dict[str, Any]:
@@ -349,19 +349,19 @@ def _classes(cls: type, seen: set[type]) -> set[type]:
     seen.add(cls)
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
-        if P.spec_of(f) is None and hints[f.name] not in seen:
+        if param_sets.spec_of(f) is None and hints[f.name] not in seen:
             _classes(hints[f.name], seen)
     return seen
 
 
-def _all_specs(classes: set[type]) -> list[tuple[str, P.Spec]]:
+def _all_specs(classes: set[type]) -> list[tuple[str, param_sets.Spec]]:
     import dataclasses
 
     return [
-        (f"{c.__name__}.{f.name}", P.spec_of(f))
+        (f"{c.__name__}.{f.name}", param_sets.spec_of(f))
         for c in classes
         for f in dataclasses.fields(c)
-        if P.spec_of(f) is not None
+        if param_sets.spec_of(f) is not None
     ]
 
 
@@ -409,7 +409,7 @@ def _compare(cls: type, tree: dict[str, Any], obj: Any, prefix: str, seen: list[
 
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
-        spec, raw, v, key = P.spec_of(f), tree[f.name], getattr(obj, f.name), prefix + f.name
+        spec, raw, v, key = param_sets.spec_of(f), tree[f.name], getattr(obj, f.name), prefix + f.name
         if spec is None:
             _compare(hints[f.name], raw, v, key + ".", seen)
         elif spec.kind == "float":
@@ -435,7 +435,7 @@ def test_shipped_file_loads_with_the_same_si_values(path_cls: tuple[Path, type])
     Angle as a dimension changes what is refused, never the SI number of an accepted value.
     """
     path, cls = path_cls
-    obj = P.load_toml(cls, path)
+    obj = param_sets.load_toml(cls, path)
     seen: list[str] = []
     _compare(cls, tomllib.loads(path.read_text()), obj, "", seen)
     assert seen
@@ -456,7 +456,7 @@ def test_shipped_file_loads_with_the_same_si_values(path_cls: tuple[Path, type])
 )
 def test_angular_units_in_a_set(default_tree: dict[str, Any], key: str, text: str, si: float) -> None:
     """A frequency converts to an angular-rate field with 2 pi; per-degree and per-rpm units convert."""
-    p = P.load(CepsParams, _tree(default_tree, **{key: text}))
+    p = param_sets.load(CepsParams, _tree(default_tree, **{key: text}))
     assert attrgetter(key)(p) == pytest.approx(si, rel=1e-12)
 
 
@@ -526,9 +526,9 @@ def test_every_plant_and_map_field_declares_a_plausible_range() -> None:
 def test_spec_refuses_an_impossible_typical_range() -> None:
     """A plausible range outside the hard bounds (or empty) is a programming error at declaration."""
     with pytest.raises(ValueError, match="typical range"):
-        P.param("m", "radius", gt=0, typical=(-1.0, 1.0))
+        param_sets.param("m", "radius", gt=0, typical=(-1.0, 1.0))
     with pytest.raises(ValueError, match="typical range"):
-        P.param("m", "radius", gt=0, typical=(2.0, 1.0))
+        param_sets.param("m", "radius", gt=0, typical=(2.0, 1.0))
 
 
 def test_shipped_defaults_are_plausible() -> None:
@@ -541,7 +541,7 @@ def test_shipped_defaults_are_plausible() -> None:
         warnings.simplefilter("error", PlausibilityWarning)
         p, c = load_params(), load_map()
     for obj in (p, c):
-        for name, spec, v in P.leaves(obj):
+        for name, spec, v in param_sets.leaves(obj):
             if spec.kind in ("float", "int"):
                 assert spec.plausible(v), name
             elif spec.kind == "array":
@@ -551,7 +551,7 @@ def test_shipped_defaults_are_plausible() -> None:
 def test_implausible_value_warns_with_key_value_and_range(default_tree: dict[str, Any]) -> None:
     """worm.r_wg = 11 m is allowed (positive) but a typo: one warning naming key, value and range."""
     with pytest.warns(PlausibilityWarning) as rec:
-        p = P.load(CepsParams, _tree(default_tree, **{"worm.r_wg": "11 m"}), "set.toml")
+        p = param_sets.load(CepsParams, _tree(default_tree, **{"worm.r_wg": "11 m"}), "set.toml")
     assert p.worm.r_wg == 11.0
     assert len(rec) == 1
     w = rec[0].message
@@ -585,7 +585,7 @@ def test_implausible_value_warns_with_key_value_and_range(default_tree: dict[str
 def test_implausible_fields_are_named(default_tree: dict[str, Any], key: str, value: Any, text: str) -> None:
     """Dimensional, dimensionless, angle and integer fields each warn once: dotted key, readable units."""
     with pytest.warns(PlausibilityWarning) as rec:
-        P.load(CepsParams, _tree(default_tree, **{key: value}))
+        param_sets.load(CepsParams, _tree(default_tree, **{key: value}))
     assert len(rec) == 1
     assert str(rec[0].message).startswith(text)
     assert str(rec[0].message).endswith("of a passenger-car C-EPS")
@@ -600,7 +600,7 @@ def test_implausible_array_warns_once_per_field() -> None:
     tree["boost"]["T_assist"][0][6] = 400.0
     tree["boost"]["T_assist"][1][6] = 150.0
     with pytest.warns(PlausibilityWarning) as rec:
-        P.load(StandardMapParams, tree)
+        param_sets.load(StandardMapParams, tree)
     assert len(rec) == 1
     msg = str(rec[0].message)
     assert msg.startswith("boost.T_assist: 400 N*m (at boost.T_assist[0][6]) is outside the plausible range")
@@ -614,7 +614,7 @@ def test_replace_gives_no_plausibility_warning() -> None:
     p = load_params()
     with warnings.catch_warnings():
         warnings.simplefilter("error", PlausibilityWarning)
-        q = P.replace(p, **{"worm.mesh.friction.mu_c": 5e-5, "worm.mesh.friction.mu_ba": 7e-5})
+        q = param_sets.replace(p, **{"worm.mesh.friction.mu_c": 5e-5, "worm.mesh.friction.mu_ba": 7e-5})
     assert q.worm.mesh.friction.mu_c == 5e-5
 
 
@@ -777,4 +777,4 @@ def test_byte_order_mark_is_accepted(tmp_path: Path) -> None:
     """A UTF-8 file saved with a byte-order mark loads as the same set."""
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + default_params_path().read_bytes())
-    assert P.load_toml(CepsParams, path) == load_params()
+    assert param_sets.load_toml(CepsParams, path) == load_params()

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import SignalError
 from ceps_ctrl.model import Model
 from plant.ceps import contacts, mechanical_energy, state_scales
@@ -112,7 +112,7 @@ def test_rack_travel_per_steering_angle(torque_model: Model, default_params: Cep
     wheel, ``k_ld G^2``, it is ``G / (1 + k_ld G^2 C)``.
     """
     k_ld = 2e4
-    p = P.replace(default_params, **frictionless(), **{"rack_port.k_ld": k_ld})
+    p = param_sets.replace(default_params, **frictionless(), **{"rack_port.k_ld": k_ld})
     T = 0.02
     eq = static_equilibrium(torque_model, p, {"T_drv": T, "i_tgt": 0.0})
     G = kinematic_rack_gain(p)
@@ -135,7 +135,7 @@ def test_torsion_bar_torque_under_rack_load(angle_model: Model, default_params: 
     lever ``r_p cos(helix_p) / cos(helix_r)``; the Cardan pair passes torque with the
     ratio ``r_1 / r_2`` of its joints, which is 1 up to the shaft twist.
     """
-    p = P.replace(default_params, **frictionless())
+    p = param_sets.replace(default_params, **frictionless())
     for F in (-300.0, 50.0, 120.0):
         eq = static_equilibrium(angle_model, p, {"theta_ref": 0.0, "omega_ref": 0.0, "F_ld": F})
         x = {n: 0.0 for n in angle_model.state_names} | {k: v for k, v in eq.items()}
@@ -209,7 +209,7 @@ def test_energy_is_conserved_without_friction_and_damping(
     integrator error, which the test checks too).
     """
     m = torque_model
-    p = P.replace(default_params, **frictionless(mu=1e-12), **undamped(), **{"rack_port.k_ld": 2e4})
+    p = param_sets.replace(default_params, **frictionless(mu=1e-12), **undamped(), **{"rack_port.k_ld": 2e4})
     x0 = _energy_state(m, p)
     x0[m.index("state", "i_m")] = i0
     xs, work = _energy_run(m, p, x0, 0.05, 1e-12)
@@ -275,7 +275,7 @@ def test_motor_stall_torque(default_params: CepsParams) -> None:
 
 def test_motor_stall_in_the_plant(angle_model: Model, default_params: CepsParams) -> None:
     """Plant with the wheel held and current target beyond the limit: T_m = k_t i_max at rest."""
-    p = P.replace(default_params, **frictionless())
+    p = param_sets.replace(default_params, **frictionless())
     u = {"theta_ref": 0.0, "omega_ref": 0.0, "i_tgt": 100.0}
     eq = static_equilibrium(angle_model, p, u)
     x = {n: 0.0 for n in angle_model.state_names} | eq
@@ -382,7 +382,7 @@ def test_envelope_is_reported(default_params: CepsParams) -> None:
     from controllers import standard_map
     from studies.runner import EnvelopeWarning, simulate
 
-    p = P.replace(default_params, **{"rack_port.k_ld": 1e6})
+    p = param_sets.replace(default_params, **{"rack_port.k_ld": 1e6})
     law = standard_map.law()
 
     def run(T: float):

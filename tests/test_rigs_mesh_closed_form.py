@@ -13,7 +13,7 @@ import math
 
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from plant.ceps import load_params
 from studies.standard._gear_efficiency import EffCase, SteadyRun, run_case
 from studies.standard._rigsim import RigIntegration
@@ -30,7 +30,7 @@ def _constant_mu(p, mesh: str, mu: float):
         ch[f"bearings.{b}.friction.mu_ba"] = TINY
     ch["yoke.friction.mu_c"] = TINY
     ch["yoke.friction.mu_ba"] = TINY
-    return P.replace(p, **ch)
+    return param_sets.replace(p, **ch)
 
 
 def _closed(alpha_a: float, alpha_b: float, beta: float, mu: float) -> tuple[float, float]:

@@ -15,11 +15,10 @@ import numpy as np
 import pytest
 from quick_laws import quick_laws
 
-from ceps_ctrl import export_c as EC
-from ceps_ctrl import export_host as EH
-from controllers import standard_map as SM
+from ceps_ctrl import export_c, export_host
+from controllers import standard_map
 from plant.ceps import load_params
-from studies import external_loop as XL
+from studies import external_loop
 from studies.runner import simulate
 
 pytest.importorskip("fmpy", reason="FMPy (a dev dependency: pip install -e '.[dev]') is not installed")
@@ -32,30 +31,29 @@ def plant():
 
 @pytest.fixture(scope="module")
 def fmu(plant):
-    return XL.PlantFMU(plant)
+    return external_loop.PlantFMU(plant)
 
 
 @pytest.fixture(scope="module")
 def refs(plant):
-    return XL.references(plant)
+    return external_loop.references(plant)
 
 
 def _stepper(law, name, precision, folder):
-    c = EC.export_law(law.model, law.params, law.xc0(), name, precision)
-    return EH.Stepper(EH.build(c, folder, "-O1"), c)
+    c = export_c.export_law(law.model, law.params, law.xc0(), name, precision)
+    return export_host.Stepper(export_host.build(c, folder, "-O1"), c)
 
 
 def test_double_export_in_the_fmu_loop_is_the_native_closed_loop(plant, fmu, tmp_path):
     """The map's double export stepped against the plant FMU gives the native run's wheel angle
     within 1e-6 rad at every sample (1 s of the comparison's Lissajous sine, 5 MN/m rack)."""
-    law = SM.law()
+    law = standard_map.law()
     st = _stepper(law, "map", "double", tmp_path)
     k_ld, f, A = 5e6, 1.0, 3.0
     r = fmu.run(st, law.model.input_names, 1.0, lambda t: A * np.sin(2 * math.pi * f * t), 0.0, law.model.Ts,
                 k_ld, 0.0, 1e-4)  # fmt: skip
-    from ceps_ctrl import params as P
-
-    pp = P.replace(plant, **{"rack_port.k_ld": k_ld, "rack_port.c_ld": 0.0})
+    from ceps_ctrl import params as param_sets
+    pp = param_sets.replace(plant, **{"rack_port.k_ld": k_ld, "rack_port.c_ld": 0.0})
     ts = simulate(
         pp, law, 1.0, lambda t: {"T_drv": A * np.sin(2 * math.pi * f * t), "F_ld": 0 * t, "v_veh": 0 * t}
     )
@@ -68,7 +66,7 @@ def test_double_export_in_the_fmu_loop_is_the_native_closed_loop(plant, fmu, tmp
 def test_single_precision_keeps_the_friction_removed_and_no_limit_cycle(plant, fmu, refs, tmp_path, name):
     law = quick_laws(plant)[name]
     m = law.model
-    res = {p: XL.check(fmu, _stepper(law, name, p, tmp_path / p), m.input_names, m.Ts, refs)
+    res = {p: external_loop.check(fmu, _stepper(law, name, p, tmp_path / p), m.input_names, m.Ts, refs)
            for p in ("double", "single")}  # fmt: skip
     d, s = res["double"], res["single"]
     assert d.failures == s.failures == 0

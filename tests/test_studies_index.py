@@ -10,25 +10,25 @@ import numpy as np
 import pytest
 
 from plant.ceps import default_params_path
-from studies import index as IX
-from studies import study as ST
+from studies import index as index_page
+from studies import study as study_mod
 from studies.cli import main
 
 
 @pytest.fixture
 def two_studies(monkeypatch):
     """The registry holds two quick studies on motor-quadrants' scenario; each writes a few metrics."""
-    real = ST.registry()["motor-quadrants"]
+    real = study_mod.registry()["motor-quadrants"]
 
     def run(ctx):
-        return ST.StudyResult(
-            tables={"t": ST.Table({"x": np.arange(3.0)}, {"x": "m"})},
-            metrics={f"m{i}": ST.Metric(float(i), "N*m", f"metric {i} |H|") for i in range(12)},
+        return study_mod.StudyResult(
+            tables={"t": study_mod.Table({"x": np.arange(3.0)}, {"x": "m"})},
+            metrics={f"m{i}": study_mod.Metric(float(i), "N*m", f"metric {i} |H|") for i in range(12)},
             notes=["a note"],
         )
 
     fakes = {n: dataclasses.replace(real, name=n, title=f"{n} title", run=run) for n in ("alpha", "beta")}
-    monkeypatch.setattr(ST, "registry", lambda: fakes)
+    monkeypatch.setattr(study_mod, "registry", lambda: fakes)
     return fakes
 
 
@@ -39,7 +39,7 @@ def test_study_all_reports_progress_and_indexes_run_time_parameters_metrics(tmp_
     assert re.search(r"^\[1/2\] alpha: alpha title \.\.\. \(elapsed \d+ s\)$", err, re.M)
     assert re.search(r"^\[2/2\] beta done in \d+\.\d s \(elapsed \d+ s\) -> ", err, re.M)
     page = (tmp_path / "index.md").read_text()
-    assert page.startswith(IX.TITLE + "\n")
+    assert page.startswith(index_page.TITLE + "\n")
     assert re.search(r"run time \d+ s\.", page)
     src = str(default_params_path())
     sha = hashlib.sha256(default_params_path().read_bytes()).hexdigest()[:12]
@@ -47,9 +47,9 @@ def test_study_all_reports_progress_and_indexes_run_time_parameters_metrics(tmp_
     assert re.search(r"^\| \[alpha\]\(#alpha\) \| \d+\.\d \|", page, re.M)  # per-study run time [s]
     # no HEADLINE in the fakes' module: the first FIRST_METRICS metrics, with units, the rest counted
     rows = [ln for ln in page.splitlines() if ln.startswith("| m")]
-    assert len(rows) == 2 * IX.FIRST_METRICS
+    assert len(rows) == 2 * index_page.FIRST_METRICS
     assert rows[0] == r"| m0 | 0 | N*m | metric 0 \|H\| |"  # a "|" in a cell is escaped
-    assert f"{12 - IX.FIRST_METRICS} more metrics in [alpha/metrics.json]" in page
+    assert f"{12 - index_page.FIRST_METRICS} more metrics in [alpha/metrics.json]" in page
     assert "- a note" in page
 
 
@@ -60,7 +60,7 @@ def test_headline_metrics_follow_the_study_module():
         "loop_closure_0_5Hz", "torque_width_at_zero_angle_0_5Hz", "torque_width_at_zero_angle_1Hz",
         "torque_width_at_zero_angle_0_5Hz_frictionless", "angle_width_at_zero_torque_0_5Hz",
         "peak_angle_0_5Hz")}
-    keys, rest = IX.headline("lissajous", metrics)
+    keys, rest = index_page.headline("lissajous", metrics)
     assert keys[:2] == ["torque_width_at_zero_angle_0_5Hz", "torque_width_at_zero_angle_1Hz"]
     assert "loop_closure_0_5Hz" not in keys and rest == 1
     assert set(keys) == set(metrics) - {"loop_closure_0_5Hz"}

@@ -19,7 +19,7 @@ import math
 
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import standard_map
 from controllers.standard_map import load_params as load_map
 from plant.ceps import load_params
@@ -72,7 +72,7 @@ def _no_friction(p):
 
 
 def test_lissajous_hysteresis_is_friction_rate_independent(plant):
-    ctrl = standard_map.law(P.replace(load_map(), **{"damping.K_d": 2.5}))
+    ctrl = standard_map.law(param_sets.replace(load_map(), **{"damping.K_d": 2.5}))
     t_mode = 2 * plant.steering_wheel.J_sw / plant.torsion_bar.c_tb  # wheel-mode decay time [s]
     f1, f2 = 0.125, 0.25
     sc = lissajous.STUDY.scenario({"frequencies": [f1, f2], "settle": f"{5 * t_mode} s"})

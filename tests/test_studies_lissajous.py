@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import standard_map
 from controllers.standard_map import load_params as load_map
 from plant.ceps import load_params
@@ -118,10 +118,10 @@ def test_lissajous_centre_crossing_cause(plant):
     no_db = tuple(tuple(min(gain * t, cp.T_max) for t in cp.boost.T_tb) for _ in cp.boost.v_veh)
     cases = {
         "map": (plant, None),
-        "damped": (plant, standard_map.law(P.replace(cp, **{"damping.K_d": 4 * cp.damping.K_d}))),
-        "no_deadband": (plant, standard_map.law(P.replace(cp, **{"boost.T_assist": no_db}))),
-        "light_wheel": (P.replace(plant, **{"steering_wheel.J_sw": 1e-3}), None),
-        "undamped": (plant, standard_map.law(P.replace(cp, **{"damping.K_d": 0.0}))),
+        "damped": (plant, standard_map.law(param_sets.replace(cp, **{"damping.K_d": 4 * cp.damping.K_d}))),
+        "no_deadband": (plant, standard_map.law(param_sets.replace(cp, **{"boost.T_assist": no_db}))),
+        "light_wheel": (param_sets.replace(plant, **{"steering_wheel.J_sw": 1e-3}), None),
+        "undamped": (plant, standard_map.law(param_sets.replace(cp, **{"damping.K_d": 0.0}))),
         "frictionless": (frictionless(plant, sc.frictionless_scale), None),
     }
     h = {k: lissajous.run_all(p, sc, show=False, law=law)[0]["metrics"]["angle_width_at_zero_torque"]

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from plant.ceps import load_params
 from plant.friction import frictionless
 from studies.standard import motor_steps
@@ -79,7 +79,7 @@ def test_voltage_limit_slows_the_current_rise(plant):
     i_step = 1.0 / m_.k_t
     V_bat = 1.05 * m_.R_m * i_step / ps.eta_drv + ps.R_supply * i_step
     assert ps.eta_drv * V_bat < m_.L_m * plant.current_controller.omega_c * i_step  # the limit bites
-    low = P.replace(plant, **{"power_stage.V_bat": V_bat})
+    low = param_sets.replace(plant, **{"power_stage.V_bat": V_bat})
     sc = motor_steps.STUDY.scenario({"steps": [1.0]})
     T_s = 1e-3
     t = np.linspace(0.0, sc.duration, sc.samples)

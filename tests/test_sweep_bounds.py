@@ -18,8 +18,7 @@ from sweep_spec import write_spec
 
 from ceps_ctrl.errors import CepsError, ParameterError
 from studies.cli import main
-from studies.sweep import budget, run_sweep
-from studies.sweep import store as ST
+from studies.sweep import budget, run_sweep, store
 from studies.sweep.spec import load_spec
 
 GIB = 2**30
@@ -41,9 +40,9 @@ def square(point: dict) -> dict:
 @pytest.fixture
 def eight_gib(monkeypatch):
     """The machine has 8 GiB available (the message's numbers do not depend on the test host)."""
-    import studies.sweep.budget as B
+    import studies.sweep.budget as budget
 
-    monkeypatch.setattr(B, "available_memory", lambda: 8 * GIB)
+    monkeypatch.setattr(budget, "available_memory", lambda: 8 * GIB)
 
 
 # ---------------------------------------------------------------------- counted before built
@@ -130,29 +129,30 @@ def test_a_full_disk_stops_with_one_message_and_the_sweep_resumes(tmp_path, monk
     calls = {"n": 0}
 
     def fsync(fd):
-        if os.readlink(f"/proc/self/fd/{fd}").endswith(ST.LOG):
+        if os.readlink(f"/proc/self/fd/{fd}").endswith(store.LOG):
             calls["n"] += 1
             if calls["n"] == 3:  # the third point's record
                 raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real(fd)
 
-    monkeypatch.setattr(ST.os, "fsync", fsync)
-    monkeypatch.setattr(ST, "TABLE_EVERY", 1e9)  # only the record's write fails here
+    monkeypatch.setattr(store.os, "fsync", fsync)
+    monkeypatch.setattr(store, "TABLE_EVERY", 1e9)  # only the record's write fails here
     points = [{"x": float(i)} for i in range(5)]
     folder = tmp_path / "s"
     with pytest.raises(CepsError) as err:
         run_sweep(points, square, folder, progress=False)
-    pid = ST.point_id(2, points[2])
+    pid = store.point_id(2, points[2])
+    log = folder / store.LOG
     assert str(err.value) == (
-        f"cannot record point {pid} in {folder / ST.LOG}: No space left on device; the sweep stopped with 2 "
-        f"of 5 points recorded in {folder / ST.LOG}; free the space and run the same command again to resume"
+        f"cannot record point {pid} in {log}: No space left on device; the sweep stopped with 2 "
+        f"of 5 points recorded in {log}; free the space and run the same command again to resume"
     )
     # the record written before the failure may be whole or cut: resume keeps the two before it
     monkeypatch.undo()
     res = run_sweep(points, square, folder, progress=False)
     assert res.resumed in (2, 3) and [r["y"] for r in res.rows] == [float(i * i) for i in range(5)]
-    ids = [json.loads(ln)["id"] for ln in (folder / ST.LOG).read_text().splitlines()]
-    assert sorted(set(ids)) == sorted(ST.point_id(i, p) for i, p in enumerate(points)) and len(ids) == 5
+    ids = [json.loads(ln)["id"] for ln in (folder / store.LOG).read_text().splitlines()]
+    assert sorted(set(ids)) == sorted(store.point_id(i, p) for i, p in enumerate(points)) and len(ids) == 5
 
 
 def test_a_full_disk_through_the_command_is_one_error_line(tmp_path, capsys, monkeypatch):
@@ -164,13 +164,13 @@ def test_a_full_disk_through_the_command_is_one_error_line(tmp_path, capsys, mon
     def full(self, record):
         raise CepsError(self.stopped("cannot record point X: No space left on device"))
 
-    monkeypatch.setattr(ST.SweepStore, "append", full)
+    monkeypatch.setattr(store.SweepStore, "append", full)
     rc = main(["sweep", str(_spec(tmp_path, metrics="")), "--no-progress"])
     err = capsys.readouterr().err
     assert rc == 2 and "Traceback" not in err
     lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
     assert lines == [f"error: cannot record point X: No space left on device; the sweep stopped with 0 of 8 "
-                     f"points recorded in {tmp_path / 'out' / ST.LOG}; free the space and run the same "
+                     f"points recorded in {tmp_path / 'out' / store.LOG}; free the space and run the same "
                      "command again to resume"]  # fmt: skip
 
 
@@ -221,11 +221,11 @@ def test_the_check_reads_what_the_study_declares_at_run_time(tmp_path, monkeypat
     """A study that renames its metrics needs no edit of the sweep: its declaration is read."""
     import dataclasses
 
-    from studies import study as SY
+    from studies import study as study_mod
 
-    reg = SY.registry()
+    reg = study_mod.registry()
     renamed = dataclasses.replace(reg["worm-efficiency"], metric_names=lambda sc: ["efficiency_forward_*"])
-    monkeypatch.setattr(SY, "registry", lambda: {**reg, "worm-efficiency": renamed})
+    monkeypatch.setattr(study_mod, "registry", lambda: {**reg, "worm-efficiency": renamed})
     assert load_spec(_spec(tmp_path, metrics='"worm-efficiency.efficiency_forward_max_load"')).metrics
     with pytest.raises(ParameterError, match="'worm-efficiency.eta_fwd_max_load' is not a metric"):
         load_spec(_spec(tmp_path))

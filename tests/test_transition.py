@@ -12,7 +12,7 @@ from controllers import standard_map
 from plant.ceps import load_params
 from plant.friction import frictionless
 from studies.cli import main
-from studies.vehicle import transition as TR
+from studies.vehicle import transition
 
 REDUCED = {"amplitude_iterations": 2, "amplitude_tolerance": 0.05, "hold": "1 s", "after_release": "2 s"}
 
@@ -20,7 +20,7 @@ REDUCED = {"amplitude_iterations": 2, "amplitude_tolerance": 0.05, "hold": "1 s"
 def test_triangle_ramps_at_the_rate_through_centre() -> None:
     """0 -> A in A/rate, down through 0 to -A, back up; the rate is +-rate throughout."""
     A, rate = math.radians(10.0), math.radians(5.0)
-    prof = TR.triangle(A, rate)
+    prof = transition.triangle(A, rate)
     T1 = A / rate
     t = np.array([0.0, 0.5 * T1, T1, 2 * T1, 3 * T1, 4 * T1, 5 * T1])
     assert prof.theta(t) == pytest.approx(A * np.array([0.0, 0.5, 1.0, 0.0, -1.0, 0.0, 1.0]), abs=1e-12)
@@ -33,7 +33,7 @@ def test_return_metrics_of_an_exponential_return() -> None:
     t = np.linspace(0.0, 6.0, 6001)
     th0, res, tau, t_rel = 0.1, 0.02, 0.3, 1.0
     th = np.where(t < t_rel, th0, res + (th0 - res) * np.exp(-(t - t_rel) / tau))
-    m = TR.return_metrics(t, th, 0 * t, t_rel, 0.5)
+    m = transition.return_metrics(t, th, 0 * t, t_rel, 0.5)
     assert m["release_angle"] == pytest.approx(th0)
     assert m["residual_angle"] == pytest.approx(res, rel=1e-5)
     assert m["returnability"] == pytest.approx(0.8, rel=1e-4)
@@ -43,8 +43,8 @@ def test_return_metrics_of_an_exponential_return() -> None:
 
 @pytest.fixture(scope="module")
 def transitions() -> dict[float, dict]:
-    p, sc, law = load_params(), TR.STUDY.scenario(REDUCED), standard_map.law()
-    return {k: TR.run_case(TR.TransitionCase(p, sc, law, k)) for k in (0.5, 1.0, 2.0)}
+    p, sc, law = load_params(), transition.STUDY.scenario(REDUCED), standard_map.law()
+    return {k: transition.run_case(transition.TransitionCase(p, sc, law, k)) for k in (0.5, 1.0, 2.0)}
 
 
 def test_friction_holds_the_wheel_off_centre(transitions) -> None:
@@ -52,7 +52,7 @@ def test_friction_holds_the_wheel_off_centre(transitions) -> None:
     m = {k: r["metrics"] for k, r in transitions.items()}
     for k in m:
         assert m[k]["stiffness_at_centre"] > 0
-        assert abs(m[k]["release_angle"]) > 0.5 * TR.STUDY.scenario(REDUCED).release_angle
+        assert abs(m[k]["release_angle"]) > 0.5 * transition.STUDY.scenario(REDUCED).release_angle
     for name in ("torque_width_at_zero_angle", "angle_width_at_zero_torque", "residual_angle"):
         assert m[0.5][name] < m[1.0][name] < m[2.0][name], name
     assert m[2.0]["returnability"] < m[1.0]["returnability"] < 1.0
@@ -61,8 +61,8 @@ def test_friction_holds_the_wheel_off_centre(transitions) -> None:
 def test_without_friction_the_wheel_returns_to_centre() -> None:
     """Friction x1e-3 (all of it): the aligning and weight moments bring the wheel back to centre."""
     p = frictionless(load_params(), 1e-3)
-    sc = TR.STUDY.scenario(REDUCED | {"after_release": "3 s"})
-    m = TR.run_case(TR.TransitionCase(p, sc, standard_map.law(), 1.0))["metrics"]
+    sc = transition.STUDY.scenario(REDUCED | {"after_release": "3 s"})
+    m = transition.run_case(transition.TransitionCase(p, sc, standard_map.law(), 1.0))["metrics"]
     assert abs(m["residual_angle"]) < 0.02 * abs(m["release_angle"])
     assert m["returnability"] == pytest.approx(1.0, abs=0.02)
     assert abs(m["residual_yaw_rate"]) < math.radians(0.05)

@@ -19,12 +19,12 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.linearize import linearize, linearize_discrete, modes, sampled_loop, zoh
 from ceps_ctrl.mechanics import Assembly, Body
 from controllers import standard_map
 from plant.ceps import RACK_PORTS, ceps_model, load_params
-from plant.components import vehicle as V
+from plant.components import vehicle
 from plant.friction import frictionless
 from plant.operating_points import at_rest
 from plant.parameters import CepsParams
@@ -42,7 +42,7 @@ def p() -> CepsParams:
 def vehicle_only():
     """The vehicle element alone, its rack held at a position (speed-imposed body, ``v_r = 0``)."""
     rack = Body("r", "rack", lambda q: q.rack_pinion.m_r, translational=True, motion="speed")
-    return Assembly("vehicle_only", [rack], [V.VehicleLoad()], CepsParams).model()
+    return Assembly("vehicle_only", [rack], [vehicle.VehicleLoad()], CepsParams).model()
 
 
 def _steady(model, p: CepsParams, delta: float, speed: float) -> tuple[dict, dict]:
@@ -86,7 +86,7 @@ def test_steady_yaw_rate_gain_and_lateral_acceleration(vehicle_only, p, speed: f
 
 def test_oversteer_gain_grows_towards_the_critical_speed(vehicle_only, p) -> None:
     """An oversteering set (``K < 0``) has the gain ``u / (l + K u^2)`` above the neutral ``u / l``."""
-    q = P.replace(p, **{"vehicle.rear.C_alpha": 0.6 * p.vehicle.front.C_alpha})
+    q = param_sets.replace(p, **{"vehicle.rear.C_alpha": 0.6 * p.vehicle.front.C_alpha})
     veh = q.vehicle
     l = veh.l_f + veh.l_r
     K = veh.m * (veh.l_r / veh.front.C_alpha - veh.l_f / veh.rear.C_alpha) / l
@@ -138,8 +138,8 @@ def test_weight_moment_matches_the_lifted_rims(p, delta: float) -> None:
     F_zf = veh.m * G_N * veh.l_r / (veh.l_f + veh.l_r)
     step = 1e-4
     dh = (_rim_lift(delta + step, veh.steering) - _rim_lift(delta - step, veh.steering)) / (2 * step)
-    assert float(V.weight_moment(delta, veh)) == pytest.approx(0.5 * F_zf * dh, rel=1e-5)
-    assert float(V.wheel_lift(delta, veh.steering)[0]) == pytest.approx(
+    assert float(vehicle.weight_moment(delta, veh)) == pytest.approx(0.5 * F_zf * dh, rel=1e-5)
+    assert float(vehicle.wheel_lift(delta, veh.steering)[0]) == pytest.approx(
         _rim_lift(delta, veh.steering), abs=1e-10
     )
 
@@ -152,15 +152,15 @@ def test_weight_centring_stiffness_small_angle(p) -> None:
     k_w = 149.6 N m/rad. Kingpin inclination centres, caster with trail de-centres.
     """
     veh = p.vehicle
-    k_w = float(V.centring_stiffness(veh))
+    k_w = float(vehicle.centring_stiffness(veh))
     assert k_w == pytest.approx(149.6, rel=2e-3)
     step = 1e-3
     rim = 0.5 * 9094.4 * (_rim_lift(step, veh.steering) - _rim_lift(-step, veh.steering)) / (2 * step)
     assert rim == pytest.approx(0.0, abs=1e-6)  # symmetric loads: no first-order moment
     m_small = 0.5 * 9094.4 * (_rim_lift(2 * step, veh.steering) - _rim_lift(0.0, veh.steering)) / (2 * step)
     assert -m_small / step == pytest.approx(k_w, rel=2e-3)
-    no_kingpin = P.replace(p, **{"vehicle.steering.kingpin": 0.0}).vehicle
-    assert float(V.centring_stiffness(no_kingpin)) < 0  # caster alone lowers the car when steered
+    no_kingpin = param_sets.replace(p, **{"vehicle.steering.kingpin": 0.0}).vehicle
+    assert float(vehicle.centring_stiffness(no_kingpin)) < 0  # caster alone lowers the car when steered
 
 
 def test_rack_force_at_a_lateral_acceleration_by_hand(vehicle_only, p) -> None:
@@ -194,7 +194,7 @@ def test_rack_force_at_a_lateral_acceleration_by_hand(vehicle_only, p) -> None:
 
 def test_tyre_lag_time_constant_is_relaxation_length_over_speed(vehicle_only, p) -> None:
     """Steered by a step with the body held still, ``alpha_f`` rises as ``1 - exp(-t u / sigma_f)``."""
-    q = P.replace(p, **{"vehicle.m": 1e12, "vehicle.I_z": 1e12, "vehicle.front.sigma": 0.6})
+    q = param_sets.replace(p, **{"vehicle.m": 1e12, "vehicle.I_z": 1e12, "vehicle.front.sigma": 0.6})
     pv = vehicle_only.pvec(q)
     delta = math.radians(1.0)
     for u in (10.0, 30.0):
@@ -305,7 +305,7 @@ def test_negative_trail_makes_the_steering_diverge(p) -> None:
     Friction removed and no assist; ``t_p + t_m = -20 mm`` at 100 km/h.
     """
     m = ceps_model("torque", "vehicle")
-    q = P.replace(frictionless(p, 1e-6), **{"vehicle.steering.t_m": -0.05})
+    q = param_sets.replace(frictionless(p, 1e-6), **{"vehicle.steering.t_m": -0.05})
     sys = linearize(m, np.zeros(m.nx), m.vector("input", {"v_veh": 100 / 3.6}), m.pvec(q))
     real_positive = [mo for mo in _slow_modes(sys) if mo.lam.real > 0.1 and abs(mo.lam.imag) < 1e-9]
     assert real_positive
@@ -329,7 +329,7 @@ def test_tyre_lag_drives_the_column_mode_when_friction_is_gone(p) -> None:
         )
 
     free = frictionless(p, 1e-3)
-    lag_free = P.replace(free, **{"vehicle.front.sigma": 1e-3, "vehicle.rear.sigma": 1e-3})
+    lag_free = param_sets.replace(free, **{"vehicle.front.sigma": 1e-3, "vehicle.rear.sigma": 1e-3})
     for speed in (15.0, 100 / 3.6):
         assert column_mode(free, speed).lam.real > 0.1
         assert column_mode(lag_free, speed).lam.real < -0.1

@@ -13,14 +13,14 @@ import math
 import numpy as np
 import pytest
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import standard_map
 from plant.ceps import load_params
 from plant.friction import frictionless
 from studies.cli import main
 from studies.loops import slope_at, width_at
-from studies.vehicle import common as C
-from studies.vehicle import weave as W
+from studies.vehicle import common as vehicle_common
+from studies.vehicle import weave
 
 G_N = 9.80665
 REDUCED = {"settle": "2.5 s", "periods": 1, "amplitude_iterations": 3, "amplitude_tolerance": 0.02}
@@ -49,13 +49,13 @@ def test_first_harmonic_and_lag_of_a_shifted_sine() -> None:
     f, tau = 0.2, 0.137
     t = np.linspace(0.0, 10.0, 10001)
     x, y = np.sin(2 * math.pi * f * t), 2.5 * np.sin(2 * math.pi * f * (t - tau))
-    assert C.lag(t, x, y, f) == pytest.approx(tau, abs=1e-6)
-    assert C.first_harmonic(t, y, f)[0] == pytest.approx(2.5, rel=1e-4)
+    assert vehicle_common.lag(t, x, y, f) == pytest.approx(tau, abs=1e-6)
+    assert vehicle_common.first_harmonic(t, y, f)[0] == pytest.approx(2.5, rel=1e-4)
 
 
 def test_amplitude_search_reaches_the_target() -> None:
     """A response ``peak = g A^1.1`` (slightly nonlinear) is hit within the tolerance."""
-    found = C.find_amplitude(2.0, 1.0, lambda A: (None, 1.5 * A**1.1), 1e-3, 10)
+    found = vehicle_common.find_amplitude(2.0, 1.0, lambda A: (None, 1.5 * A**1.1), 1e-3, 10)
     assert found.converged and found.peak == pytest.approx(2.0, rel=1e-3)
     assert len(found.history) < 6
 
@@ -73,11 +73,11 @@ def test_frictionless_unassisted_weave_follows_the_single_track_model() -> None:
     what the plant adds. The column mode is left 10 s to decay (without friction it is barely
     damped; see tests/test_vehicle.py).
     """
-    p = P.replace(
+    p = param_sets.replace(
         frictionless(load_params(), 1e-3), **{"vehicle.front.sigma": 1e-3, "vehicle.rear.sigma": 1e-3}
     )
-    sc = W.STUDY.scenario(REDUCED | {"settle": "10 s", "friction_scales": [1.0]})
-    res = W.run_case(W.WeaveCase(p, sc, standard_map.no_assist(), 1.0))
+    sc = weave.STUDY.scenario(REDUCED | {"settle": "10 s", "friction_scales": [1.0]})
+    res = weave.run_case(weave.WeaveCase(p, sc, standard_map.no_assist(), 1.0))
     m, w = res["metrics"], res["window"]
     veh, geo, u = p.vehicle, p.vehicle.steering, sc.v_veh
     a, b, Cf, Cr, mass, I_z = veh.l_f, veh.l_r, veh.front.C_alpha, veh.rear.C_alpha, veh.m, veh.I_z
@@ -98,7 +98,7 @@ def test_frictionless_unassisted_weave_follows_the_single_track_model() -> None:
     assert m["torque_gradient_0g"] == pytest.approx(T_per_a.real, rel=0.02)
     assert m["torque_gradient_01g"] == pytest.approx(T_per_a.real, rel=0.03)
     assert m["torque_at_0g"] == pytest.approx(abs(T_per_a.imag) * m["peak_lateral_acceleration"], rel=0.05)
-    assert C.lag(w["t"], w["delta_w"], w["omega_z"], 0.2) == pytest.approx(
+    assert vehicle_common.lag(w["t"], w["delta_w"], w["omega_z"], 0.2) == pytest.approx(
         -np.angle(r) / (2 * math.pi * 0.2), abs=2e-3
     )
 
@@ -108,9 +108,11 @@ def test_frictionless_unassisted_weave_follows_the_single_track_model() -> None:
 def weaves() -> dict[float, dict]:
     """Reduced weaves with the standard map at friction x0.5, x1 and x2 (100 km/h, 0.2 Hz, 0.2 g), and
     the frictionless reference (key 0.0)."""
-    p, sc, law = load_params(), W.STUDY.scenario(REDUCED), standard_map.law()
-    out = {k: W.run_case(W.WeaveCase(p, sc, law, k)) for k in (0.5, 1.0, 2.0)}
-    out[0.0] = W.run_case(W.WeaveCase(frictionless(p, sc.frictionless_scale), sc, law, 1.0, "frictionless"))
+    p, sc, law = load_params(), weave.STUDY.scenario(REDUCED), standard_map.law()
+    out = {k: weave.run_case(weave.WeaveCase(p, sc, law, k)) for k in (0.5, 1.0, 2.0)}
+    out[0.0] = weave.run_case(
+        weave.WeaveCase(frictionless(p, sc.frictionless_scale), sc, law, 1.0, "frictionless")
+    )
     return out
 
 
@@ -135,18 +137,18 @@ def test_reversal_ring_reads_a_decaying_ripple() -> None:
     after = np.clip(t - t_rev, 0.0, None)
     ripple = 0.05 * np.exp(-after / 0.4) * np.sin(2 * math.pi * 12.0 * after) * (t > t_rev)
     w = {"t": t, "theta": theta, "T_m": 0.3 * theta + ripple}
-    assert W.reversal_ring(w) == pytest.approx(12.0, rel=0.03)
-    assert math.isnan(W.reversal_ring({**w, "T_m": 0.3 * theta}))
+    assert weave.reversal_ring(w) == pytest.approx(12.0, rel=0.03)
+    assert math.isnan(weave.reversal_ring({**w, "T_m": 0.3 * theta}))
 
 
 def test_a_friction_scale_the_set_cannot_run_is_marked_and_the_others_run(tmp_path, default_params) -> None:
     """Worm friction x1.5 in the set: the study's x2 would lock the worm. x1 runs, x2 is NaN with
     ``ran_friction_x2 = 0``, and the notes and the figures say why."""
     w = default_params.worm.mesh.friction
-    raised = P.replace(default_params, **{"worm.mesh.friction.mu_c": 1.5 * w.mu_c,
+    raised = param_sets.replace(default_params, **{"worm.mesh.friction.mu_c": 1.5 * w.mu_c,
                                           "worm.mesh.friction.mu_ba": 1.5 * w.mu_ba})  # fmt: skip
     path = tmp_path / "raised.toml"
-    path.write_text(P.dump_toml(raised))
+    path.write_text(param_sets.dump_toml(raised))
     argv = ["study", "weave", "--out", str(tmp_path / "o"), "--params", str(path),
             "--set", "friction_scales=[1.0, 2.0]"]  # fmt: skip
     for k, v in REDUCED.items():

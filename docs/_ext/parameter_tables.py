@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 from docutils import nodes
 from sphinx.util.docutils import SphinxDirective
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 
 if TYPE_CHECKING:
     from sphinx.application import Sphinx
@@ -41,7 +41,7 @@ def _load(path: str) -> Any:
 def rows(obj: Any) -> list[tuple[str, list[tuple[str, ...]]]]:
     """``[(group, [(key, value, unit, meaning, allowed, plausible), ...]), ...]`` of ``obj``."""
     groups: dict[str, list[tuple[str, ...]]] = {}
-    for key, spec, value in P.leaves(obj):
+    for key, spec, value in param_sets.leaves(obj):
         group = key.split(".")[0]
         if spec.kind == "choice":
             shown, allowed = str(value), " or ".join(spec.choices)
@@ -94,7 +94,7 @@ def field_lines(cls: type) -> list[str]:
     """``:param name: meaning [unit]; range`` for each declared leaf field of the dataclass ``cls``."""
     out = []
     for f in dataclasses.fields(cls):
-        spec = P.spec_of(f)
+        spec = param_sets.spec_of(f)
         if spec is None:
             continue
         text = spec.doc.replace("|", r"\|")

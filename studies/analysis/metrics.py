@@ -28,7 +28,7 @@ import importlib.util
 from dataclasses import dataclass, field
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from studies.sweep.evaluators import base_plant
 
 WEAVE_MODULE = "studies.vehicle.weave"
@@ -95,12 +95,12 @@ class StandardMetrics:
 
     def plant(self, point: dict[str, Any]) -> Any:
         base = self.base if self.base is not None else base_plant(self.params, self.params_digest)
-        return P.replace(base, **fix_constraints(point, base)) if point else base
+        return param_sets.replace(base, **fix_constraints(point, base)) if point else base
 
     def __call__(self, point: dict[str, Any]) -> dict[str, float]:
-        from studies.standard import _gear_efficiency as G
-        from studies.standard import inverse_input as I
-        from studies.standard import lissajous as L
+        from studies.standard import _gear_efficiency as gear_efficiency
+        from studies.standard import inverse_input as inverse_input_mod
+        from studies.standard import lissajous as lissajous_mod
         from studies.study import registry
 
         plant = self.plant(point)
@@ -109,12 +109,14 @@ class StandardMetrics:
         if self.lissajous:
             f = self.lissajous_frequency
             sc = reg["lissajous"].scenario({"frequencies": [f]})
-            m = L.run_case(L.LissCase(plant, f, sc))["metrics"]
+            m = lissajous_mod.run_case(lissajous_mod.LissCase(plant, f, sc))["metrics"]
             out.update({f"lissajous.{k}": m[k] for k in LISSAJOUS})
         if self.inverse_input:
             f = self.inverse_input_frequency
             sc = reg["inverse-input"].scenario({"frequencies": [f]})
-            out["inverse_input.gain"] = I.run_case(I.InvCase(plant, f, sc))["mag"]
+            out["inverse_input.gain"] = inverse_input_mod.run_case(inverse_input_mod.InvCase(plant, f, sc))[
+                "mag"
+            ]
         for flag, rig, study, load, signs in (
             (self.worm_efficiency, "worm", "worm-efficiency", self.worm_load / plant.worm.n_w, (1.0, -1.0)),
             (self.rack_efficiency, "rack", "rack-efficiency", self.rack_load, (-1.0, 1.0)),
@@ -124,7 +126,9 @@ class StandardMetrics:
             sc = reg[study].scenario()
             speed = sc.wheel_speed if rig == "worm" else sc.pinion_speed
             for name, sgn in zip(("eta_fwd", "eta_back"), signs, strict=True):
-                r = G.run_case(G.EffCase(plant, rig, speed, sgn * load, sc.steady, sc.integration))
+                r = gear_efficiency.run_case(
+                    gear_efficiency.EffCase(plant, rig, speed, sgn * load, sc.steady, sc.integration)
+                )
                 out[f"{rig}.{name}"] = r["eta"]
         if self.weave and weave_available():
             out.update(self._weave(plant))

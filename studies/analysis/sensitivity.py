@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.codegen import cache_dir
 from ceps_ctrl.params import choice, int_param, param
 from plant.parameters import CepsParams
@@ -98,7 +98,7 @@ class SensitivityScenario:
 def parameters(plant: Any, scope: str) -> list[tuple[str, float]]:
     """``(dotted name, nominal SI value)`` of the float parameters of ``scope``."""
     out = []
-    for name, spec, v in P.leaves(plant):
+    for name, spec, v in param_sets.leaves(plant):
         if spec.kind != "float":
             continue
         group = name.split(".", 1)[0]
@@ -123,20 +123,22 @@ def evaluator(sc: SensitivityScenario, plant: Any = None) -> StandardMetrics:
 
 
 def _folder(kind: str, plant: Any, ev: StandardMetrics, points: list[dict]) -> Any:
-    h = hashlib.sha256(json.dumps([P.flatten(plant), repr(ev), points], sort_keys=True).encode()).hexdigest()
+    h = hashlib.sha256(
+        json.dumps([param_sets.flatten(plant), repr(ev), points], sort_keys=True).encode()
+    ).hexdigest()
     return cache_dir() / "sweeps" / f"sensitivity-{kind}-{h[:16]}"
 
 
-def specs(plant: Any) -> dict[str, P.Spec]:
+def specs(plant: Any) -> dict[str, param_sets.Spec]:
     """The field spec of every leaf of the set, by dotted name."""
-    return {name: spec for name, spec, _ in P.leaves(plant)}
+    return {name: spec for name, spec, _ in param_sets.leaves(plant)}
 
 
-def _allowed(spec: P.Spec | None, v: float) -> bool:
+def _allowed(spec: param_sets.Spec | None, v: float) -> bool:
     return spec is None or spec.check(v) is None
 
 
-def local_points(params: list[tuple[str, float]], h: float, spec: dict[str, P.Spec] | None = None
+def local_points(params: list[tuple[str, float]], h: float, spec: dict[str, param_sets.Spec] | None = None
                  ) -> list[dict[str, float]]:  # fmt: skip
     """The nominal point, then ``x (1 + h)`` and ``x (1 - h)`` for each nonzero parameter; a side
     outside the field's allowed range (``ff_bemf = 1`` may not grow) is replaced by ``x`` itself,
@@ -179,16 +181,16 @@ def local_sensitivities(rows: list[dict], params: list[tuple[str, float]], names
 def morris(names: list[str], sc: ScreeningSpec) -> tuple[dict, np.ndarray]:
     """SALib's Morris sample on the unit cube: ``(problem, U)``."""
     try:
-        from SALib.sample import morris as ms
+        from SALib.sample import morris as morris_sample
     except ImportError:
         from ceps_ctrl.errors import CepsError
 
         raise CepsError(f"global screening needs SALib, an optional extra: {SALIB_INSTALL}") from None
     problem = {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
-    return problem, ms.sample(problem, sc.trajectories, num_levels=sc.levels, seed=sc.seed)
+    return problem, morris_sample.sample(problem, sc.trajectories, num_levels=sc.levels, seed=sc.seed)
 
 
-def morris_ranges(params: list[tuple[str, float]], r: float, spec: dict[str, P.Spec] | None = None
+def morris_ranges(params: list[tuple[str, float]], r: float, spec: dict[str, param_sets.Spec] | None = None
                   ) -> list[tuple[float, float]]:  # fmt: skip
     """``[x0 (1 - r), x0 (1 + r)]`` (ordered), cut to each field's hard bounds (a strict bound
     by ``BOUND_MARGIN`` of its value)."""
@@ -209,7 +211,7 @@ def morris_ranges(params: list[tuple[str, float]], r: float, spec: dict[str, P.S
 
 
 def morris_points(U: np.ndarray, params: list[tuple[str, float]], r: float,
-                  spec: dict[str, P.Spec] | None = None) -> list[dict[str, float]]:  # fmt: skip
+                  spec: dict[str, param_sets.Spec] | None = None) -> list[dict[str, float]]:  # fmt: skip
     """Unit-cube samples to ``lo + u (hi - lo)`` over :func:`morris_ranges` (``x0 (1 + r (2 u - 1))``
     inside the bounds)."""
     rng = morris_ranges(params, r, spec)
@@ -222,9 +224,9 @@ def morris_indices(
     problem: dict, U: np.ndarray, Y: np.ndarray, sc: ScreeningSpec
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(mu*, sigma)`` per parameter [metric unit per unit of the normalised range] (SALib)."""
-    from SALib.analyze import morris as ma
+    from SALib.analyze import morris as morris_analyze
 
-    res = ma.analyze(problem, U, Y, num_levels=sc.levels, seed=sc.seed)
+    res = morris_analyze.analyze(problem, U, Y, num_levels=sc.levels, seed=sc.seed)
     return np.asarray(res["mu_star"], float), np.asarray(res["sigma"], float)
 
 
@@ -327,10 +329,11 @@ def run(ctx: StudyContext) -> StudyResult:
 
 
 def _unit(name: str) -> str:
-    return {"lissajous.angle_width_at_zero_torque": "rad", "lissajous.torque_width_at_zero_angle": "N*m",
-            "inverse_input.gain": "N*m/N"}.get(
-        name, "1"
-    )
+    return {
+        "lissajous.angle_width_at_zero_torque": "rad",
+        "lissajous.torque_width_at_zero_angle": "N*m",
+        "inverse_input.gain": "N*m/N",
+    }.get(name, "1")
 
 
 def _screening(ctx: StudyContext, ev: StandardMetrics, names: list[str], params: list[tuple[str, float]],

@@ -39,7 +39,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from controllers import design as bench_design
 from controllers import registry, standard_map
 from controllers.base import AssistLaw
@@ -310,14 +310,14 @@ def run(ctx: StudyContext) -> StudyResult:
         report.robust_figure(res, robust, sc)
         for row in safer:
             if row["law_params"] is not None:
-                res.texts[f"{row['law']}-safer.toml"] = P.dump_toml(
+                res.texts[f"{row['law']}-safer.toml"] = param_sets.dump_toml(
                     row["law_params"],
                     f"law {row['law']}: safer tuning (kappa {row['kappa_safer']:.3g}) that holds in the "
                     f"robustness cases {', '.join(row['failed'])} (ceps-ctrl compare --robust)",
                 )
     report.tables(res, full, robust, safer, des, sc, mc)
     for name, d in des.items():
-        res.texts[f"{name}.toml"] = P.dump_toml(
+        res.texts[f"{name}.toml"] = param_sets.dump_toml(
             d.params, f"law {name} ({d.law.kind}), {d.report.get('tuned_on', 'designed on the design bench')}"
         )
     res.extra = {

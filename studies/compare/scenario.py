@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.params import array_param, choice, int_param, names, param
 from controllers import registry
 from studies.compare.bench import Characteristic, HandsOff, LimitCycle, RampHold, VehicleRelease
@@ -139,8 +139,7 @@ class Faults:
 
     def errors(self, kind: str) -> Any:
         """The :class:`controllers.ecu_effects.SensorErrors` of the fault ``kind`` (:data:`FAULT_KINDS`)."""
-        from controllers import ecu_effects as E
-
+        from controllers import ecu_effects
         t = self.fault_time
         fault = {
             "torque_stuck": ("T_tb_s", {"stuck": 1.0}),
@@ -151,7 +150,7 @@ class Faults:
         if kind not in fault:
             raise ValueError(f"unknown fault {kind!r}; known: {', '.join(FAULT_KINDS)}")
         ch, change = fault[kind]
-        return E.errors(**{ch: dataclasses.replace(E.NO_ERROR, fault_time=t, **change)})
+        return ecu_effects.errors(**{ch: dataclasses.replace(ecu_effects.NO_ERROR, fault_time=t, **change)})
 
 
 @dataclass(frozen=True)
@@ -186,7 +185,7 @@ class CompareScenario:
 
 def with_noise(p: Any, s: SensorNoise, k: float = 1.0) -> Any:
     """``p`` with the sensors' noise and quantisation set to ``k`` times ``s``."""
-    return P.replace(
+    return param_sets.replace(
         p,
         **{
             "sensors.T_tb.noise_std": k * s.T_tb_noise,
@@ -223,7 +222,7 @@ def inverse_scenario(sc: CompareScenario, f: float) -> Any:
 def arm_plant(p: Any, arm: Arm) -> Any:
     """``p`` with the driver's arms on the wheel: the angle rig's spring and damper are the arms' between
     the commanded angle and the wheel, and the wheel carries the arms' inertia."""
-    return P.replace(
+    return param_sets.replace(
         p,
         **{
             "driver_rig.k_rig": arm.k_arm,

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import ParameterError
 from ceps_ctrl.lugre import LuGre
 from ceps_ctrl.units import UnitProblem, to_si
@@ -119,11 +119,11 @@ def load(path: str | Path | None, base: Any) -> Tolerances:
     from studies.sweep.spec import leaf_spec
 
     source = str(path or default_path())
-    tree = P.read_toml(source)
+    tree = param_sets.read_toml(source)
     problems: list[str] = []
     known = {"contacts", "parameters", "sensors", "ecu"}
     problems += [f"{k}: unknown table; allowed: {', '.join(sorted(known))}" for k in tree if k not in known]
-    lugre_units = {f.name: P.spec_of(f).unit for f in _fields(LuGre)}
+    lugre_units = {f.name: param_sets.spec_of(f).unit for f in _fields(LuGre)}
     contacts = []
     for name, raw in (tree.get("contacts") or {}).items():
         if name not in lugre_units:
@@ -173,7 +173,11 @@ def load(path: str | Path | None, base: Any) -> Tolerances:
 
 
 def _fields(cls: type) -> list[Any]:
-    return [f for f in dataclasses.fields(cls) if P.spec_of(f) is not None and P.spec_of(f).kind == "float"]
+    return [
+        f
+        for f in dataclasses.fields(cls)
+        if param_sets.spec_of(f) is not None and param_sets.spec_of(f).kind == "float"
+    ]
 
 
 def draw(base: Any, tol: Tolerances, seed: int, k: int) -> Plant:
@@ -199,7 +203,7 @@ def draw(base: Any, tol: Tolerances, seed: int, k: int) -> Plant:
     for key, d in tol.parameters:
         if isinstance(d, str):
             changes[key] = _value(base, key) * factor_of[d]
-    plant = P.replace(base, **changes)
+    plant = param_sets.replace(base, **changes)
     chans = {s.name: ecu_effects.NO_ERROR for s in SENSOR_CHANNELS}
     for ch, field, d in tol.sensors:
         e = chans[ch]
@@ -218,7 +222,7 @@ def _value(obj: Any, dotted: str) -> float:
 def describe(p: Plant, base: Any) -> dict[str, float]:
     """The drawn plant's deviations from ``base`` as ratios (parameters) and values (sensor errors, delay)."""
     out: dict[str, float] = {}
-    for (name, _, a), (_, _, b) in zip(P.leaves(base), P.leaves(p.params), strict=True):
+    for (name, _, a), (_, _, b) in zip(param_sets.leaves(base), param_sets.leaves(p.params), strict=True):
         if isinstance(a, float) and a != b and math.isfinite(a) and a != 0:
             out[name] = b / a
     e = p.errors.T_tb_s

@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.results import check_output_dir, json_text, write_files
-from studies.identify import report as R
+from studies.identify import report as id_report
 from studies.identify.data import BLOCK_ROWS, FORMATS, check_memory, read_record
 from studies.identify.fitting import Estimate, Fit
 
@@ -79,9 +79,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     matplotlib.use("Agg")
     from studies.cli import _plant_params
-    from studies.identify import settings as S
+    from studies.identify import settings as id_settings
 
-    st = S.load(args.settings)
+    st = id_settings.load(args.settings)
     plant, src = _plant_params(args.params)
     if args.rig == "friction":
         paths = _friction_paths(plant)
@@ -106,18 +106,20 @@ def cmd_identify(args: argparse.Namespace) -> int:
     estimates: list[Estimate] = result["estimates"]
     overrides = {e.name: e.value for e in estimates if e.report and e.value is not None}
     try:
-        fitted = P.replace(plant, **overrides)
+        fitted = param_sets.replace(plant, **overrides)
     except CepsError as exc:
         raise CepsError(f"the fitted values do not form a valid parameter set: {exc}") from None
     implausible = implausible_estimates(fitted, overrides)
     level = st.fit.confidence
-    comments = {e.name: R.comment(e, level) for e in estimates if e.report}
+    comments = {e.name: id_report.comment(e, level) for e in estimates if e.report}
     header = (f"Parameter set identified by ceps-ctrl identify {args.rig} from {', '.join(args.data)}\n"
               f"start set: {src}; every value without a comment is the start set's (SI units)")  # fmt: skip
-    files: dict[Path, Any] = {out / "params.toml": R.toml_text(P.to_tree(fitted), comments, header)}
+    files: dict[Path, Any] = {
+        out / "params.toml": id_report.toml_text(param_sets.to_tree(fitted), comments, header)
+    }
     meta = {
         "rig": args.rig, "data": list(args.data), "start_parameter_set": src,
-        "settings": P.describe(st), "confidence": level,
+        "settings": param_sets.describe(st), "confidence": level,
         "estimates": {e.name: e.as_dict() for e in estimates},
         "fits": {name: {"residual_rms": f.rms, "residual_unit": unit, "samples": f.n, "dof": f.dof,
                         "solver": f.solver, "solver_status": f.status, **f.extra}
@@ -131,13 +133,13 @@ def cmd_identify(args: argparse.Namespace) -> int:
     meta["notes"] = result["notes"]
     files[out / "identification.json"] = json_text(meta)
     for name, fig in result["figures"].items():
-        files[out / f"{name}.png"] = R.png_bytes(fig)
+        files[out / f"{name}.png"] = id_report.png_bytes(fig)
     for name, (cols, units) in result["tables"].items():
-        files[out / f"{name}.csv"] = R.csv_text(cols, units)
+        files[out / f"{name}.csv"] = id_report.csv_text(cols, units)
     assert set(p.name for p in files) <= set(written_names(args.rig, len(records)))  # checked up front
     write_files(files)
     print(f"identify {args.rig}: {len(records)} record(s), {sum(len(r.t) for r in records)} samples")
-    for line in R.summary_lines(estimates, level):
+    for line in id_report.summary_lines(estimates, level):
         print(line)
     for n in result["notes"]:
         print(f"note: {n}", file=sys.stderr)
@@ -167,7 +169,7 @@ def implausible_estimates(fitted: Any, overrides: dict[str, float]) -> list[str]
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        P.load(type(fitted), P.to_tree(fitted), "identified set")
+        param_sets.load(type(fitted), param_sets.to_tree(fitted), "identified set")
     out = []
     for w in caught:
         if isinstance(w.message, PlausibilityWarning) and w.message.key in overrides:
@@ -179,10 +181,10 @@ def _friction(records: list, plant: Any, st: Any, contact: str) -> dict[str, Any
     import matplotlib.pyplot as plt
 
     from plant.ceps import friction_contacts
-    from studies.identify import friction as F
+    from studies.identify import friction as friction_id
 
     start = friction_contacts(plant)[contact]
-    res = F.identify(records, contact, start, plant.numerics.v_eps, st.friction, st.fit)
+    res = friction_id.identify(records, contact, start, plant.numerics.v_eps, st.friction, st.fit)
     ests = res.estimates()
     for e in ests:
         if e.report:
@@ -225,9 +227,9 @@ def _friction(records: list, plant: Any, st: Any, contact: str) -> dict[str, Any
 def _motor(records: list, plant: Any, st: Any, contact: str | None) -> dict[str, Any]:
     import matplotlib.pyplot as plt
 
-    from studies.identify import motor as M
+    from studies.identify import motor as motor_id
 
-    (w, k), extra, curves = M.identify(records, plant, st.motor, st.fit)
+    (w, k), extra, curves = motor_id.identify(records, plant, st.motor, st.fit)
     figs, tables = {}, {}
     for i, r in enumerate(curves["records"]):
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
@@ -253,9 +255,9 @@ def _motor(records: list, plant: Any, st: Any, contact: str | None) -> dict[str,
 def _column(records: list, plant: Any, st: Any, contact: str | None) -> dict[str, Any]:
     import matplotlib.pyplot as plt
 
-    from studies.identify import column as C
+    from studies.identify import column as column_id
 
-    f, curves = C.identify(records, plant, st.column_step, st.fit)
+    f, curves = column_id.identify(records, plant, st.column_step, st.fit)
     figs, tables = {}, {}
     for i, r in enumerate(curves["records"]):
         fig, ax = plt.subplots(figsize=(9, 4))

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from studies.identify.column import ColumnStepSettings
 from studies.identify.fitting import FitSettings
 from studies.identify.friction import FrictionSettings
@@ -27,4 +27,4 @@ def default_path() -> Path:
 
 def load(path: str | Path | None = None) -> IdentifySettings:
     """The settings of ``path`` (default: the shipped file); every problem names its key."""
-    return P.load_toml(IdentifySettings, path or default_path())
+    return param_sets.load_toml(IdentifySettings, path or default_path())

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.operating_point import OperatingPoint
 from studies.linear.common import OperatingPointSpec, operating_point
@@ -39,8 +39,8 @@ def loaded_point(p: Any, spec: OperatingPointSpec, k_rack: float, law: Any) -> L
         raise CepsError(f"op.k_ld = {spec.k_ld:g} N/m: the rack spring is the scenario's rack_load; "
                         "set op.k_ld to 0")
     if spec.regime == "rest":
-        op = operating_point(p, P.replace(spec, k_ld=k_rack), law)
+        op = operating_point(p, param_sets.replace(spec, k_ld=k_rack), law)
     else:
         op = operating_point(p, spec, law)
-    pp = P.replace(p, **{"rack_port.k_ld": k_rack})
+    pp = param_sets.replace(p, **{"rack_port.k_ld": k_rack})
     return LoadedPoint(pp, op, float(k_rack * op.x["x_r"]))

@@ -54,12 +54,12 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from ceps_ctrl.params import choice, int_param, param
 from studies.linear.bode import describe_mode, frequencies, least_stable
 from studies.linear.common import OperatingPointSpec, assist_loop, operating_point, response
-from studies.standard import inverse_input as II
+from studies.standard import inverse_input
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
 
 REGIMES = ("rest", "sliding")
@@ -100,7 +100,7 @@ def inverse_spec(inv: Any, regime: str, bias_rate: float, n_settle: int) -> Oper
 
 def linear_inverse(plant: Any, inv: Any, sc: BodeInverseScenario, regime: str, law: Any):
     """``(closed loop, operating point)`` of the inverse input in ``regime`` (plant as the study runs it)."""
-    pp = II.study_plant(plant, inv)
+    pp = inverse_input.study_plant(plant, inv)
     spec = inverse_spec(inv, regime, sc.bias_rate, sc.n_settle)
     if regime == "sliding" and sc.bias_rate == 0:
         raise CepsError("bode-inverse: bias_rate must be non-zero for the sliding linearisation")
@@ -133,7 +133,7 @@ def describing_plant(plant: Any, contacts: dict[str, dict[str, Any]], f: float) 
         c_eq = max(Y.real, DF_FLOOR * max(lg.sigma1 + lg.sigma2, 1e-300) * N)
         changes.update({f"{c.friction}.sigma0": k_eq / N, f"{c.friction}.sigma1": c_eq / N,
                         f"{c.friction}.sigma2": 0.0})  # fmt: skip
-    return P.replace(plant, **changes)
+    return param_sets.replace(plant, **changes)
 
 
 DF_FLOOR = 1e-6  # least equivalent spring and damper of a contact, relative to its presliding ones
@@ -144,7 +144,7 @@ def describing_response(plant: Any, inv: Any, sc: BodeInverseScenario, law: Any,
     """``(H_df(f_k), stable_k)`` over the nonlinear frequencies: one describing-function loop each."""
     cases = [DFCase(plant, inv, sc, law, float(f), r["contacts"]) for f, r in zip(inv.frequencies, nl,
                                                                                    strict=True)]  # fmt: skip
-    out = II.run_cases(describing_case, cases, jobs, "bode-inverse describing function", show)
+    out = inverse_input.run_cases(describing_case, cases, jobs, "bode-inverse describing function", show)
     return np.array([H for H, _ in out]), np.array([ok for _, ok in out])
 
 
@@ -160,7 +160,7 @@ class DFCase:
 
 def describing_case(case: DFCase) -> tuple[complex, bool]:
     """``H_df(f)`` (NaN where its closed loop is unstable) and its stability, of one frequency."""
-    base = II.study_plant(case.plant, case.inv)
+    base = inverse_input.study_plant(case.plant, case.inv)
     df = describing_plant(base, case.contacts, case.f)
     spec = inverse_spec(case.inv, "rest", case.sc.bias_rate, case.sc.n_settle)
     op = operating_point(df, spec, case.law)
@@ -179,7 +179,7 @@ def run(ctx: StudyContext) -> StudyResult:
     import matplotlib.pyplot as plt
 
     sc: BodeInverseScenario = ctx.scenario
-    inv = II.STUDY.scenario()
+    inv = inverse_input.STUDY.scenario()
     f = frequencies(sc)  # the same log-spaced grid as the direct Bode study
     f_nl = np.asarray(inv.frequencies, float)
     res = StudyResult()
@@ -212,8 +212,8 @@ def run(ctx: StudyContext) -> StudyResult:
         res.metrics[f"{regime}_T_assist"] = Metric(op.c["T_assist"], "N*m", "column assist at the point")
         res.notes.append(f"{regime}: friction regime per contact {op.regime}")
     if sc.compare_nonlinear == "yes":
-        cases = [II.InvCase(ctx.plant, float(fk), inv, ctx.law) for fk in f_nl]
-        nl = II.run_cases(II.run_case, cases, ctx.jobs, "inverse-input", ctx.progress)
+        cases = [inverse_input.InvCase(ctx.plant, float(fk), inv, ctx.law) for fk in f_nl]
+        nl = inverse_input.run_cases(inverse_input.run_case, cases, ctx.jobs, "inverse-input", ctx.progress)
         G = np.array([r["mag"] * np.exp(1j * np.radians(r["phase"])) for r in nl])
         H_df, df_ok = describing_response(ctx.plant, inv, sc, ctx.law, nl, ctx.jobs, ctx.progress)
         at_nl["df"] = H_df

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.linearize import as_dict, modes
 from ceps_ctrl.params import param
 from ceps_ctrl.results import check_output_dir, json_text, write_files
@@ -77,10 +77,10 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     from studies.study import parse_overrides, set_dotted
 
     src = Path(args.op) if args.op else Path(str(resources.files("studies") / "scenarios" / "linearize.toml"))
-    tree = P.read_toml(src)
+    tree = param_sets.read_toml(src)
     for key, value in parse_overrides(args.set).items():
         set_dotted(tree, key, value, "linearize")
-    sc = P.load(LinearizeScenario, tree, str(src))
+    sc = param_sets.load(LinearizeScenario, tree, str(src))
     plant = load_params(args.params)
     law = standard_map.law()
     out = Path(args.out)
@@ -99,7 +99,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
         "friction_regime": op.regime,
         "residual": op.residual,
         "iterations": op.iterations,
-        "scenario": P.describe(sc),
+        "scenario": param_sets.describe(sc),
     }
     if spec.controller == "law":
         al = assist_loop(pp, law, op, spec.driver_port, n_settle=spec.n_settle, f_drift=sc.f_drift)

@@ -13,12 +13,12 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.linearize import select
 from ceps_ctrl.operating_point import OperatingPoint
 from ceps_ctrl.params import choice, int_param, param
 from controllers.base import AssistLaw
-from plant import operating_points as OP
+from plant import operating_points
 from plant.linear import TORQUE_CHANNEL, AssistLoop, plant_linear
 from plant.linear import assist_loop as _assist_loop
 from plant.parameters import CepsParams
@@ -50,7 +50,7 @@ class OperatingPointSpec:
 
 def plant_params(p: CepsParams, spec: OperatingPointSpec) -> CepsParams:
     """The plant parameters with the scenario's rack spring."""
-    return P.replace(p, **{"rack_port.k_ld": spec.k_ld})
+    return param_sets.replace(p, **{"rack_port.k_ld": spec.k_ld})
 
 
 def operating_point(
@@ -63,10 +63,10 @@ def operating_point(
     if spec.controller == "law":
         if law is None:
             raise ValueError("the operating point needs the assist law in the loop")
-        loop = OP.controller_loop(law.model, law.pc, spec.n_settle, law.xc0())
+        loop = operating_points.controller_loop(law.model, law.pc, spec.n_settle, law.xc0())
     pp = plant_params(p, spec)
     if spec.regime == "rest":
-        return OP.at_rest(
+        return operating_points.at_rest(
             pp,
             spec.driver_port,
             T_drv=vals["T_drv"],
@@ -75,7 +75,7 @@ def operating_point(
             v_veh=vals["v_veh"],
             controller=loop,
         )
-    return OP.sliding(
+    return operating_points.sliding(
         pp,
         vals["rate"],
         spec.driver_port,

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.operating_point import OperatingPointError
 from ceps_ctrl.params import array_param, choice, param
 from ceps_ctrl.progress import bar as progress_bar
@@ -83,7 +83,7 @@ class MarginsScenario:
 
 def without_lead(ctrl: StandardMapParams) -> StandardMapParams:
     """The map with the lead zero moved onto its pole (compensator = 1)."""
-    return P.replace(ctrl, **{"lead.f_z": ctrl.lead.f_p})
+    return param_sets.replace(ctrl, **{"lead.f_z": ctrl.lead.f_p})
 
 
 def held_point(p: Any, spec: OperatingPointSpec, law: AssistLaw, T_tb: float, v: float) -> Any:
@@ -136,7 +136,7 @@ def margins_grid(
     # held: the rig yields to the rack force, which back-drives the column (the inverse input's loading
     # branch, the critical one); free: the driver turns the wheel into the torque
     rate = -abs(sc.op.rate) if wheel == "held" else sc.op.rate
-    spec = P.replace(sc.op, regime=regime, driver_port=port, rate=rate)
+    spec = param_sets.replace(sc.op, regime=regime, driver_port=port, rate=rate)
     pp = plant_params(p, spec)
     rows: dict[str, list[float]] = {k: [] for k in COLUMNS}
     own = bar is None

@@ -25,7 +25,7 @@ import numpy as np
 
 from ceps_ctrl.linearize import linearize
 from ceps_ctrl.params import array_param, int_param, param
-from plant import operating_points as OP
+from plant import operating_points
 from plant.ceps import DESIGN_GROUPS, ceps_model, design_model
 from studies.linear.common import response
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
@@ -55,10 +55,10 @@ class ReducedScenario:
 def errors(p, kind: str, port: str, rate: float, pairs, f: np.ndarray, **op_inputs: float) -> dict:
     """Per channel ``(H_full, H_red, magnitude error [1], phase error [deg])`` at ``f`` [Hz]."""
     full = ceps_model(port)
-    op = OP.sliding(p, rate, port, **op_inputs)
+    op = operating_points.sliding(p, rate, port, **op_inputs)
     G = linearize(full, op.x_vec(full), op.u_vec(full), full.pvec(p), name="full")
     red = design_model(kind, port, "lag")
-    opr = OP.sliding(p, rate, port, model=red, **op_inputs)
+    opr = operating_points.sliding(p, rate, port, model=red, **op_inputs)
     Gr = linearize(red, opr.x_vec(red), opr.u_vec(red), red.pvec(p), name=kind)
     out = {}
     for o, i in pairs:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.linearize import select
 from ceps_ctrl.params import param
 from ceps_ctrl.units import format_si
@@ -58,7 +58,7 @@ class StepScenario:
 
 def on_bench(p, sc: StepScenario):
     """The plant on the bench: the fixture's inertia ``J_in`` in place of the steering wheel's ``J_sw``."""
-    return P.replace(p, **{"steering_wheel.J_sw": sc.bench.J_in})
+    return param_sets.replace(p, **{"steering_wheel.J_sw": sc.bench.J_in})
 
 
 def run(ctx: StudyContext) -> StudyResult:

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.params import array_param, int_param, param
 from controllers import standard_map
 from controllers.base import AssistLaw
@@ -62,7 +62,7 @@ class InverseInputScenario:
 
 def study_plant(plant: Any, sc: InverseInputScenario) -> Any:
     """The plant as the scenario runs it: rack port load and friction scale applied."""
-    p = P.replace(plant, **{"rack_port.k_ld": sc.rack_stiffness, "rack_port.c_ld": sc.rack_damping})
+    p = param_sets.replace(plant, **{"rack_port.k_ld": sc.rack_stiffness, "rack_port.c_ld": sc.rack_damping})
     return scale_friction(p, sc.friction_scale)
 
 

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.closed_loop import SimOptions
 from ceps_ctrl.params import array_param, int_param, param
 from ceps_ctrl.results import TimeSeries
@@ -93,7 +93,7 @@ class BenchLoad:
 
 def bench_plant(p: Any, load: BenchLoad) -> Any:
     """Plant ``p`` with the bench's rack spring and damper ``load`` at the rack port."""
-    return P.replace(p, **{"rack_port.k_ld": load.k_ld, "rack_port.c_ld": load.c_ld})
+    return param_sets.replace(p, **{"rack_port.k_ld": load.k_ld, "rack_port.c_ld": load.c_ld})
 
 
 # the metrics reported per frequency for each variant (the references: the widths and the angle)

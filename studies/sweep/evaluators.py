@@ -16,7 +16,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import CepsError
 from studies.sweep.spec import thawed
 
@@ -88,7 +88,7 @@ class StudyEvaluator:
         plant_over, scen = split_point(point, self.scenario_keys)
         plant = base_plant(self.params, self.params_digest)
         if plant_over:
-            plant = P.replace(plant, **plant_over)
+            plant = param_sets.replace(plant, **plant_over)
         out: dict[str, float] = {}
         for s in self.studies:
             res = reg[s].run(

@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from ceps_ctrl import params as P
+from ceps_ctrl import params as param_sets
 from ceps_ctrl.errors import ParameterError
 from ceps_ctrl.units import UnitProblem, to_si
 
@@ -210,7 +210,7 @@ class SampledPoints(DesignPoints):
         return {d.key: float(c[i]) for d, c in zip(self.dims, self._cols, strict=True)}
 
 
-def leaf_spec(cls: type, dotted: str) -> P.Spec | None:
+def leaf_spec(cls: type, dotted: str) -> param_sets.Spec | None:
     """The :class:`ceps_ctrl.params.Spec` of the leaf ``a.b.c`` of parameter class ``cls``, or None."""
     node: Any = cls
     parts = dotted.split(".")
@@ -221,7 +221,7 @@ def leaf_spec(cls: type, dotted: str) -> P.Spec | None:
         f = fields.get(part)
         if f is None:
             return None
-        spec = P.spec_of(f)
+        spec = param_sets.spec_of(f)
         if spec is not None:
             return spec if i == len(parts) - 1 else None
         node = typing.get_type_hints(node)[part]
@@ -237,7 +237,7 @@ def _si(v: Any, unit: str, where: str, problems: list[str]) -> float | None:
 
 
 def _dimension(
-    key: str, raw: Any, spec: P.Spec | None, design: str, where: str, problems: list[str]
+    key: str, raw: Any, spec: param_sets.Spec | None, design: str, where: str, problems: list[str]
 ) -> Dimension | None:
     if spec is None or spec.kind != "float":
         return None
@@ -334,7 +334,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     from studies.study import registry
 
     src = str(path)
-    tree = P.read_toml(path)
+    tree = param_sets.read_toml(path)
     problems: list[str] = []
     for k in tree:
         if k not in TOP_KEYS:
@@ -396,7 +396,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         problems.append("evaluate.params: expected the path of a plant parameter file")
         params = None
 
-    def scenario_spec(key: str, where: str) -> P.Spec | None:
+    def scenario_spec(key: str, where: str) -> param_sets.Spec | None:
         study, _, sub = key.partition(".")
         if study not in studies:
             problems.append(f"{where}: {key!r} must be '<study>.<key>' of a study in evaluate.studies")

@@ -27,7 +27,7 @@ from ceps_ctrl.closed_loop import SimOptions
 from ceps_ctrl.results import TimeSeries
 from ceps_ctrl.units import to_si
 from controllers.base import AssistLaw
-from plant.components import vehicle as V
+from plant.components import vehicle
 from plant.parameters import CepsParams
 from studies.runner import simulate
 
@@ -44,7 +44,7 @@ def in_unit(value: float, si_unit: str, unit: str) -> float:
 def steady_gain(p: CepsParams, speed: float) -> float:
     """Steady lateral acceleration per steering-wheel angle ``u^2 / ((l + K u^2) i_s)`` [m/s^2/rad]."""
     veh = p.vehicle
-    i_s = V.steering_ratio(veh, p.rack_pinion.G)
+    i_s = vehicle.steering_ratio(veh, p.rack_pinion.G)
     return speed * speed / ((veh.wheelbase + veh.understeer_gradient * speed * speed) * i_s)
 
 
@@ -54,11 +54,11 @@ def manual_torque(p: CepsParams, speed: float, a_y: np.ndarray) -> np.ndarray:
     ``T_man = G F_veh`` (module docstring); ``a_y`` in m/s^2.
     """
     veh, geo = p.vehicle, p.vehicle.steering
-    kz = V.axis_vertical(geo)
+    kz = vehicle.axis_vertical(geo)
     a = np.asarray(a_y, float)
     F_yf = veh.m * a * veh.l_r / veh.wheelbase
     delta = (veh.wheelbase + veh.understeer_gradient * speed * speed) * a / (speed * speed) / kz
-    F_veh = (kz * (geo.t_p + geo.t_m) * F_yf + V.centring_stiffness(veh) * delta) / geo.l_sa
+    F_veh = (kz * (geo.t_p + geo.t_m) * F_yf + vehicle.centring_stiffness(veh) * delta) / geo.l_sa
     return p.rack_pinion.G * F_veh
 
 

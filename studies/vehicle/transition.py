@@ -53,7 +53,7 @@ from studies import loops
 from studies.scenario import Integration
 from studies.standard._rigsim import run_cases
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
-from studies.vehicle import common as C
+from studies.vehicle import common as vehicle_common
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,9 @@ METRICS = {
     "torque_width_at_zero_angle": ("N*m", "N*m", loops.METRICS["torque_width_at_zero_angle"].meaning),
     "angle_width_at_zero_torque": ("rad", "deg", loops.METRICS["angle_width_at_zero_torque"].meaning),
     "torque_at_zero_lateral_acceleration": (
-        "N*m", "N*m", loops.METRICS["torque_at_zero_lateral_acceleration"].meaning,
+        "N*m",
+        "N*m",
+        loops.METRICS["torque_at_zero_lateral_acceleration"].meaning,
     ),
     "peak_lateral_acceleration": ("m/s^2", "g_n", "peak lateral acceleration of the ramps"),
     "steering_amplitude": ("rad", "deg", "steering-wheel angle amplitude found"),
@@ -98,7 +100,7 @@ METRICS = {
 }
 
 
-def triangle(A: float, rate: float) -> C.AngleInput:
+def triangle(A: float, rate: float) -> vehicle_common.AngleInput:
     """Ramp 0 -> A, then A -> -A -> A ... at ``rate`` [rad/s]: ``theta = A tri(rate t / A)`` [rad]."""
 
     def phase(t: np.ndarray) -> np.ndarray:
@@ -111,7 +113,7 @@ def triangle(A: float, rate: float) -> C.AngleInput:
     def omega(t: np.ndarray) -> np.ndarray:
         return np.where(phase(t) < 2.0, rate, -rate)
 
-    return C.AngleInput(theta, omega)
+    return vehicle_common.AngleInput(theta, omega)
 
 
 @dataclass(frozen=True)
@@ -167,7 +169,7 @@ def run_case(case: TransitionCase) -> dict[str, Any]:
 
     def run(A: float):
         duration = t_first(A) + sc.cycles * 4.0 * A / sc.rate
-        ts = C.run_angle(
+        ts = vehicle_common.run_angle(
             p,
             case.law,
             sc.v_veh,
@@ -178,14 +180,14 @@ def run_case(case: TransitionCase) -> dict[str, Any]:
         )
         return ts, 0.5 * float(np.ptp(ts["a_y"][ts.t >= t_first(A)]))
 
-    first = sc.lateral_acceleration / C.steady_gain(p, sc.v_veh)
-    search = C.find_amplitude(
+    first = sc.lateral_acceleration / vehicle_common.steady_gain(p, sc.v_veh)
+    search = vehicle_common.find_amplitude(
         sc.lateral_acceleration, first, run, sc.amplitude_tolerance, sc.amplitude_iterations
     )
     ts, A = search.run, search.amplitude
-    T_all = C.hand_torque(ts, p)
+    T_all = vehicle_common.hand_torque(ts, p)
     names = {"theta": "theta_sw", "a_y": "a_y", "omega_z": "omega_z"}
-    w = C.window(ts, t_first(A), names)
+    w = vehicle_common.window(ts, t_first(A), names)
     w["T"] = T_all[ts.t >= t_first(A) - 1e-12]
     metrics = ramp_metrics(w, sc)
     # the loading branch: the first ramp from centre, up to the release angle
@@ -200,11 +202,13 @@ def run_case(case: TransitionCase) -> dict[str, Any]:
         def torque(t: np.ndarray) -> np.ndarray:
             return np.where(t < t_rel, T_hold * np.minimum(t / t_ramp, 1.0), 0.0)
 
-        ret = C.run_torque(
+        ret = vehicle_common.run_torque(
             p, case.law, sc.v_veh, t_rel + sc.after_release, torque, opts, f"return to centre friction x{k:g}"
         )
         metrics.update(return_metrics(ret.t, ret["theta_sw"], ret["omega_z"], t_rel, sc.tail))
-        ret = C.window(ret, 0.0, {"theta": "theta_sw", "omega_z": "omega_z", "T_drv": "T_sw", "a_y": "a_y"})
+        ret = vehicle_common.window(
+            ret, 0.0, {"theta": "theta_sw", "omega_z": "omega_z", "T_drv": "T_sw", "a_y": "a_y"}
+        )
     metrics["holding_torque"] = T_hold
     return {
         "metrics": metrics,
@@ -222,8 +226,8 @@ def _plot(res: list[dict[str, Any]], ctx: StudyContext) -> dict[str, Any]:
 
     sc, p = ctx.scenario, ctx.plant
     cond = (
-        f"{C.in_unit(sc.v_veh, 'm/s', 'km/h'):.0f} km/h, {math.degrees(sc.rate):.3g} deg/s, "
-        f"{C.in_unit(sc.lateral_acceleration, 'm/s^2', 'g_n'):.2g} g, law {ctx.law.name}"
+        f"{vehicle_common.in_unit(sc.v_veh, 'm/s', 'km/h'):.0f} km/h, {math.degrees(sc.rate):.3g} deg/s, "
+        f"{vehicle_common.in_unit(sc.lateral_acceleration, 'm/s^2', 'g_n'):.2g} g, law {ctx.law.name}"
     )
     fig, ax = plt.subplots(figsize=(7, 5))
     for r in res:
@@ -231,7 +235,7 @@ def _plot(res: list[dict[str, Any]], ctx: StudyContext) -> dict[str, Any]:
         ax.plot(np.degrees(w["theta"]), w["T"], lw=1.2, label=f"friction x{r['friction']:g}")
     th_max = max(float(np.max(np.abs(r["window"]["theta"]))) for r in res)
     th_ref = np.linspace(-th_max, th_max, 101)
-    T_ref = C.manual_torque(p, sc.v_veh, C.steady_gain(p, sc.v_veh) * th_ref)
+    T_ref = vehicle_common.manual_torque(p, sc.v_veh, vehicle_common.steady_gain(p, sc.v_veh) * th_ref)
     ax.plot(np.degrees(th_ref), T_ref, "k--", lw=1, label="steady state, no assist, no friction")
     lim = 1.15 * max(float(np.max(np.abs(r["window"]["T"]))) for r in res)
     ax.set_ylim(-lim, lim)
@@ -279,12 +283,14 @@ def run(ctx: StudyContext) -> StudyResult:
     notes: list[str] = []
     tables: dict[str, Table] = {}
     for r in res:
-        k, tag = r["friction"], C.friction_tag(r["friction"])
+        k, tag = r["friction"], vehicle_common.friction_tag(r["friction"])
         for name, value in r["metrics"].items():
             si, shown, doc = METRICS[name]
-            metrics[name + tag] = Metric(C.in_unit(value, si, shown), shown, f"{doc}, friction x{k:g}")
+            metrics[name + tag] = Metric(
+                vehicle_common.in_unit(value, si, shown), shown, f"{doc}, friction x{k:g}"
+            )
         if not r["converged"]:
-            notes.append(C.search_note(k, r["history"]))
+            notes.append(vehicle_common.search_note(k, r["history"]))
         if r["return"] is None:
             notes.append(f"friction x{k:g}: the ramp did not reach the release angle; no return run")
         sfx = f"x{k:g}".replace(".", "_")

@@ -60,7 +60,7 @@ from studies.loops import slope_at, width_at
 from studies.scenario import Integration
 from studies.standard._rigsim import run_cases
 from studies.study import Metric, Study, StudyContext, StudyResult, Table
-from studies.vehicle import common as C
+from studies.vehicle import common as vehicle_common
 
 
 @dataclass(frozen=True)
@@ -124,7 +124,7 @@ def weave_metrics(w: dict[str, np.ndarray], f: float, sc: WeaveScenario) -> dict
         "torque_hysteresis": abs(width_at(t, T, 0.0, th)),
         "steering_sensitivity": 0.5 * (slope_at(t, a, L, win, th, a) + slope_at(t, a, -L, win, th, a)),
         "angle_deadband": abs(width_at(t, a, 0.0, th)),
-        "yaw_rate_lag": C.lag(t, th, r, f),
+        "yaw_rate_lag": vehicle_common.lag(t, th, r, f),
         "peak_lateral_acceleration": 0.5 * float(np.ptp(a)),
         "steering_amplitude": 0.5 * float(np.ptp(th)),
         "peak_torque": 0.5 * float(np.ptp(T)),
@@ -148,8 +148,10 @@ def run_case(case: WeaveCase) -> dict[str, Any]:
     t_from = sc.settle
 
     def run(A: float):
-        steer = C.AngleInput(lambda t: A * np.sin(w_rad * t), lambda t: A * w_rad * np.cos(w_rad * t))
-        ts = C.run_angle(
+        steer = vehicle_common.AngleInput(
+            lambda t: A * np.sin(w_rad * t), lambda t: A * w_rad * np.cos(w_rad * t)
+        )
+        ts = vehicle_common.run_angle(
             p,
             case.law,
             sc.v_veh,
@@ -161,11 +163,11 @@ def run_case(case: WeaveCase) -> dict[str, Any]:
         a = ts["a_y"][ts.t >= t_from]
         return ts, 0.5 * float(np.ptp(a))
 
-    first = sc.lateral_acceleration / C.steady_gain(p, sc.v_veh)
-    search = C.find_amplitude(
+    first = sc.lateral_acceleration / vehicle_common.steady_gain(p, sc.v_veh)
+    search = vehicle_common.find_amplitude(
         sc.lateral_acceleration, first, run, sc.amplitude_tolerance, sc.amplitude_iterations
     )
-    w = C.window(
+    w = vehicle_common.window(
         search.run,
         t_from,
         {
@@ -178,7 +180,7 @@ def run_case(case: WeaveCase) -> dict[str, Any]:
             "F_load": "F_load",
         },
     )
-    w["T"] = C.hand_torque(search.run, p)[search.run.t >= t_from - 1e-12]
+    w["T"] = vehicle_common.hand_torque(search.run, p)[search.run.t >= t_from - 1e-12]
     return {
         "metrics": weave_metrics(w, f, sc),
         "window": w,
@@ -234,15 +236,21 @@ def _plot(res: list[dict[str, Any]], ref: dict[str, Any], skipped: dict[float, s
     from matplotlib.lines import Line2D
 
     sc, p = ctx.scenario, ctx.plant
-    speed_kmh = C.in_unit(sc.v_veh, "m/s", "km/h")
+    speed_kmh = vehicle_common.in_unit(sc.v_veh, "m/s", "km/h")
     cond = (
         f"{speed_kmh:.0f} km/h, {sc.frequency:g} Hz, "
-        f"{C.in_unit(sc.lateral_acceleration, 'm/s^2', 'g_n'):.2g} g, law {ctx.law.name}"
+        f"{vehicle_common.in_unit(sc.lateral_acceleration, 'm/s^2', 'g_n'):.2g} g, law {ctx.law.name}"
     )
     rings = [r["ring"] for r in res if np.isfinite(r["ring"])]
-    ring = (f"Ripples after each reversal: the column (its inertia mostly the motor's n_w^2 J_m) rings "
+    ring = (
+        (
+            f"Ripples after each reversal: the column (its inertia mostly the motor's n_w^2 J_m) rings "
             f"against rack and tyres at about {np.median(rings):.0f} Hz, set off as the friction breaks away "
-            "and the steering turns; not the steering-wheel mode (the rig holds the wheel).") if rings else ""
+            "and the steering turns; not the steering-wheel mode (the rig holds the wheel)."
+        )
+        if rings
+        else ""
+    )
     figs = {}
     specs = (
         ("torque_vs_lateral_acceleration", "a_y", "T", "lateral acceleration [g]",
@@ -252,20 +260,25 @@ def _plot(res: list[dict[str, Any]], ref: dict[str, Any], skipped: dict[float, s
         ("lateral_acceleration_vs_angle", "theta", "a_y", "steering-wheel angle [deg]",
          "lateral acceleration [g]", "lateral acceleration vs steering-wheel angle"),
     )  # fmt: skip
-    conv = {"a_y": lambda v: C.in_unit(v, "m/s^2", "g_n"), "theta": np.degrees, "T": lambda v: v}
+    conv = {"a_y": lambda v: vehicle_common.in_unit(v, "m/s^2", "g_n"), "theta": np.degrees, "T": lambda v: v}
     for name, xs, ys, xl, yl, what in specs:
         fig, ax = plt.subplots(figsize=(7.5, 5.4))
         for r in res:
             w = r["window"]
             ax.plot(conv[xs](w[xs]), conv[ys](w[ys]), lw=1.2, label=r["label"])
         w = ref["window"]
-        ax.plot(conv[xs](w[xs]), conv[ys](w[ys]), "k--", lw=1.1,
-                label=f"frictionless reference (same law; friction x{sc.frictionless_scale:g})")
+        ax.plot(
+            conv[xs](w[xs]),
+            conv[ys](w[ys]),
+            "k--",
+            lw=1.1,
+            label=f"frictionless reference (same law; friction x{sc.frictionless_scale:g})",
+        )
         # steady state, frictionless, unassisted, rigid column (studies.vehicle.common)
         a_max = max(float(np.max(np.abs(r["window"]["a_y"]))) for r in [*res, ref])
         a_ref = np.linspace(-a_max, a_max, 101)
-        th_ref = a_ref / C.steady_gain(p, sc.v_veh)
-        steady = {"a_y": a_ref, "theta": th_ref, "T": C.manual_torque(p, sc.v_veh, a_ref)}
+        th_ref = a_ref / vehicle_common.steady_gain(p, sc.v_veh)
+        steady = {"a_y": a_ref, "theta": th_ref, "T": vehicle_common.manual_torque(p, sc.v_veh, a_ref)}
         label = ("steady state, rigid column, no friction" if ys == "a_y"
                  else "steady state, no assist, no friction")  # fmt: skip
         ax.plot(conv[xs](steady[xs]), conv[ys](steady[ys]), color="0.45", ls=":", lw=1, label=label)
@@ -299,7 +312,7 @@ TABLE_COLUMNS = (("t", "s", "t"), ("theta_sw", "rad", "theta"), ("T_sw", "N*m", 
 
 def _shown(name: str, value: float) -> str:
     si, shown, _ = METRICS[name]
-    return f"{C.in_unit(value, si, shown):.3g} {shown}"
+    return f"{vehicle_common.in_unit(value, si, shown):.3g} {shown}"
 
 
 def run(ctx: StudyContext) -> StudyResult:
@@ -314,7 +327,7 @@ def run(ctx: StudyContext) -> StudyResult:
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str] = {}
     for k in scales:
-        tag = C.friction_tag(k)
+        tag = vehicle_common.friction_tag(k)
         why = skipped.get(k)
         ran = f"1 = the weave at friction x{k:g} ran" + (f"; not run: {why}" if why else "")
         metrics[f"ran{tag or '_friction_x1'}"] = Metric(0.0 if why else 1.0, "1", ran)
@@ -325,14 +338,14 @@ def run(ctx: StudyContext) -> StudyResult:
             metrics["reversal_ring_f" + tag] = Metric(float("nan"), "Hz", f"friction x{k:g}: not run ({why})")
     for r in [*res, ref]:
         k = r["friction"]
-        tag = "_frictionless" if r is ref else C.friction_tag(k)
+        tag = "_frictionless" if r is ref else vehicle_common.friction_tag(k)
         what = "frictionless reference" if r is ref else f"friction x{k:g}"
         for name, value in r["metrics"].items():
             si, shown, doc = METRICS[name]
-            metrics[name + tag] = Metric(C.in_unit(value, si, shown), shown, f"{doc}, {what}")
+            metrics[name + tag] = Metric(vehicle_common.in_unit(value, si, shown), shown, f"{doc}, {what}")
         metrics["reversal_ring_f" + tag] = Metric(r["ring"], "Hz", f"column ring after a reversal, {what}")
         if not r["converged"]:
-            notes.append(C.search_note(k, r["history"]))
+            notes.append(vehicle_common.search_note(k, r["history"]))
         if r is not ref:
             parts = [f"{n} {_shown(n, r['metrics'][n])} (frictionless {_shown(n, ref['metrics'][n])})"
                      for n in COMPARED]  # fmt: skip
@@ -353,7 +366,7 @@ def run(ctx: StudyContext) -> StudyResult:
 def metric_names(sc: WeaveScenario) -> list[str]:
     """The metrics :func:`run` returns under ``sc`` (NaN at a scale that could not run)."""
     out = []
-    for tag in [C.friction_tag(float(k)) for k in sc.friction_scales]:
+    for tag in [vehicle_common.friction_tag(float(k)) for k in sc.friction_scales]:
         out.append(f"ran{tag or '_friction_x1'}")
         out += [f"{n}{tag}" for n in (*METRICS, "reversal_ring_f")]
     return out + [f"{n}_frictionless" for n in (*METRICS, "reversal_ring_f")]
