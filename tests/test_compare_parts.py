@@ -84,3 +84,26 @@ def test_the_solve_times_are_the_replays_per_sample_times(laws):
     s = bench.solve_times(law, {k: ts[k] for k in m.input_names})
     assert 0.0 < s["solve_median"] <= s["solve_p99"] <= s["solve_max"]
     assert s["solve_median"] < 1e-3
+
+
+def _row(law, p05, bad, chatter=False, median=0.8):
+    return {
+        "law": law, "removed_median": median, "removed_worst": 0.6, "removed_worst_point": [3.0, 1.0],
+        "mc_removed_p05": p05, "mc_plants": 50, "mc_bad_plants": bad, "unstable_or_cycling": f"{bad} of 50",
+        "stable_runs": True, "limit_cycle": False, "chatter": chatter, "hands_off_damping_min": 0.5,
+        "margins_pass": True, "unsettled": 0,
+    }  # fmt: skip
+
+
+def test_the_verdict_prefers_a_sound_law_to_one_that_scores_higher_on_troubled_plants():
+    """A law that removes more on its worst 5 % of plants but chatters in a nominal run and misbehaves
+    on 39 of 50 plants is not named best while a sound law (3 of 50, at most 10 %) exists; with no
+    sound law at all, the best score is named, and what holds it back says why."""
+    from studies.compare import report
+
+    mp = {**_row("map", 0.0, 0, median=0.0), "hands_off_damping_min": 0.45}
+    rows = [mp, _row("lugre", 0.44, 3), _row("ekf", 0.56, 39, chatter=True)]
+    assert report.verdict(rows, mc=object()).startswith("On this evidence **lugre** is best")
+    rows = [mp, _row("ekf", 0.56, 39, chatter=True), _row("nmpc", 0.47, 39)]
+    text = report.verdict(rows, mc=object())
+    assert text.startswith("On this evidence **ekf** is best") and "on 39 of 50 plants" in text

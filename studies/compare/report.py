@@ -123,12 +123,29 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return {"laws": laws, "units": {k: u for k, (_, u) in SUMMARY.items()}}
 
 
+TROUBLED_SHARE = 0.1  # the share of Monte Carlo plants a sound law may misbehave on [1]
+
+
+def _sound(r: dict[str, Any], with_mc: bool) -> bool:
+    """No nominal cycle, chatter or failed run, and few troubled plants (:func:`verdict`)."""
+    if r.get("limit_cycle") or r.get("chatter") or not r.get("stable_runs", True):
+        return False
+    if not with_mc:
+        return True
+    bad, plants = r.get("mc_bad_plants", 0), r.get("mc_plants", 0)
+    return plants == 0 or bad <= TROUBLED_SHARE * plants
+
+
 def verdict(rows: list[dict[str, Any]], mc: Any) -> str:
     """One sentence: which law is best on this evidence and what holds it back.
 
     The best is the law (not the map, not one that changes the assist) with the highest Monte Carlo
-    5th percentile of the share removed when the Monte Carlo ran, else the highest grid median; what
-    holds it back is its weakest measure against the map or the frictionless reference.
+    5th percentile of the share removed when the Monte Carlo ran, else the highest grid median,
+    among the sound laws when there are any: a sound law holds no limit cycle and no chatter in
+    the nominal runs, every nominal run stays stable in the envelope, and at most
+    :data:`TROUBLED_SHARE` of the Monte Carlo plants make it unstable, cycle or chatter (a law that
+    removes more on paper but misbehaves on most plants is not the one to put on a car). What holds
+    it back is its weakest measure against the map or the frictionless reference.
     """
     from studies.compare.compare import REFERENCE
 
@@ -138,7 +155,8 @@ def verdict(rows: list[dict[str, Any]], mc: Any) -> str:
     cands = [r for r in cands if math.isfinite(float(r.get(key, math.nan)))]
     if not cands:
         return "No law compensates friction at equal assist on this evidence; the map stays."
-    best = max(cands, key=lambda r: float(r[key]))
+    sound = [r for r in cands if _sound(r, mc is not None)]
+    best = max(sound or cands, key=lambda r: float(r[key]))
     n = best["law"]
     what = (
         f"{100 * best['removed_median']:.0f} % of the map's friction removed at the grid median "
