@@ -41,7 +41,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     st.set_defaults(func=cmd_study)
 
-    dm = sub.add_parser("demo", help="a short comparison: the map, the NMPC law and no friction")
+    dm = sub.add_parser("demo", help="a short comparison: the map, the LuGre observer law and no friction")
     dm.add_argument("--out", default="out/demo", help="output folder")
     dm.set_defaults(func=cmd_demo)
 
@@ -139,14 +139,16 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
-# The short comparison of the demo: the map, the law that removed most friction-caused
-# hysteresis in the full comparison (the NMPC, 105 % at 1 Hz; the EKF 90 %), and the
-# frictionless reference, at the table's frequencies only and without the weave.
+# The short comparison of the demo: the map, the law the full comparison names best (the LuGre
+# observer: README, "Assist laws and their comparison"), and the frictionless reference, at one
+# Lissajous point, the feel frequency and one vehicle speed, without the weave.
 DEMO_COMPARE = {
-    "laws": ["nmpc"],
+    "laws": ["lugre"],
     "weave": "no",
+    "lissajous.amplitudes": [3.0],
     "lissajous.frequencies": [1.0],
     "inverse.frequencies": [10.0],
+    "vehicle.speeds": [100 / 3.6],
 }
 
 
