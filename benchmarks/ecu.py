@@ -85,7 +85,8 @@ def _rel(Y: np.ndarray, R: np.ndarray) -> float:
 
 def on_core(law: Any, name: str, seqs: dict[str, Any], folder: Path, steps: int | None) -> dict[str, Any]:
     """Footprint, stack, instructions and the match of one law's single export on the emulated core."""
-    c = export_c.export_law(law.model, law.params, law.xc0(), name, "single", title=f"{name} (ECU check)")
+    cname = export_c.c_identifier(name)  # a kind such as lugre-ff is no C identifier
+    c = export_c.export_law(law.model, law.params, law.xc0(), cname, "single", title=f"{name} (ECU check)")
     t0 = time.perf_counter()
     build = ecu.compile_law(c, folder / "arm")
     t_build = time.perf_counter() - t0
@@ -119,7 +120,7 @@ def in_loop(
     """Double and single build in the closed loop: removed shares, limit cycle, current difference."""
     out = {}
     for prec in ("double", "single"):
-        c = export_c.export_law(law.model, law.params, law.xc0(), name, prec)
+        c = export_c.export_law(law.model, law.params, law.xc0(), export_c.c_identifier(name), prec)
         st = export_host.Stepper(export_host.build(c, folder / f"loop_{prec}"), c)
         out[prec] = external_loop.check(fmu, st, law.model.input_names, law.model.Ts, refs)
     d, s = out["double"], out["single"]

@@ -207,10 +207,8 @@ def design(
     base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """Open-loop LuGre compensation (module docstring)."""
-    prod = production.design(p, bench, None, base)
+    prod, friction, data = production.compensating_base(p, bench, base)
     mp, comp = prod.params.map, prod.params.compensators
-    ff = bench.friction_fit
-    friction, data = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
     d = tuning
 
     def make(kappa: float, pre: Presliding) -> AssistLaw:

@@ -352,10 +352,8 @@ def design(
     base: standard_map.StandardMapParams | None = None,
 ) -> bench_design.Design:
     """The corrected LuGre observer compensation (module docstring)."""
-    prod = production.design(p, bench, None, base)
+    prod, friction, data = production.compensating_base(p, bench, base)
     mp, comp = prod.params.map, prod.params.compensators
-    ff = bench.friction_fit
-    friction, data = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
     d, ct = tuning, tuning.correction
     J_c = lumped_column.column_inertia(p)
     f_acc = comp.inertia.f_acc

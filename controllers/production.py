@@ -33,6 +33,7 @@ from ceps_ctrl.params import param
 from controllers import active_damping, standard_map
 from controllers import design as bench_design
 from controllers.base import AssistLaw, LawSpec
+from plant import lumped_column
 
 STATES = (
     standard_map.STATES
@@ -155,6 +156,17 @@ def compensators(p: Any, d: bench_design.ProductionDesign, fraction: float, K_td
         derivative=TorqueDerivative(K_td=K_td, f_td=d.f_td),
         damping=active_damping.off(p),
     )
+
+
+def compensating_base(
+    p: Any, bench: bench_design.DesignOptions, base: standard_map.StandardMapParams | None = None
+) -> tuple[bench_design.Design, Any, Any]:
+    """What every friction-compensating law's design starts from: the production compensators'
+    design (:func:`design`) and the lumped column friction fitted to the design model on the
+    bench's ``friction_fit`` (:func:`plant.lumped_column.fit`), with the fit's data."""
+    ff = bench.friction_fit
+    friction, data = lumped_column.fit(p, ff.rates, ff.assist, ff.load_rate)
+    return design(p, bench, None, base), friction, data
 
 
 @lru_cache(maxsize=16)

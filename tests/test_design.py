@@ -114,8 +114,8 @@ def test_lugre_holds_no_limit_cycle_with_every_friction_30_percent_lower(nominal
 def test_nmpc_removes_80_percent_and_more_than_the_ekf_without_limit_cycle_or_fallback(nominal, scenario):
     """On the default set the NMPC removes >= 80 % of the friction-caused torque width at 1 Hz and
     at least as much as the EKF, its linearised margins are met, neither the hands-off return nor the hold
-    cycles, no run leaves the envelope (current limit, rack travel) and no sample falls back to
-    the map. Measured: 105 % (hysteresis slightly below the frictionless reference)."""
+    cycles, no run leaves the envelope (current limit, rack travel), no sample falls back to
+    the map and its innovation monitor never degrades it."""
     p, des = nominal
     sc = scenario
     nm = des["nmpc"].law
@@ -126,8 +126,8 @@ def test_nmpc_removes_80_percent_and_more_than_the_ekf_without_limit_cycle_or_fa
     assert not ho.metrics["limit_cycle"] and not rh.metrics["limit_cycle"]
     liss = _lissajous(p, nm, sc)
     assert liss.envelope_inside
-    # each run reports the NMPC's own fallback counter (its spec's): none in any of them
-    assert [r.counters for r in (liss, ho, rh)] == [{"fallback": 0.0}] * 3
+    # each run reports the NMPC's own counters (its spec's): no fallback, no degradation in any of them
+    assert [r.counters for r in (liss, ho, rh)] == [{"fallback": 0.0, "degraded": 0.0}] * 3
 
 
 @pytest.mark.xfail(

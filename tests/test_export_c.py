@@ -61,6 +61,24 @@ def builds(laws, tmp_path_factory):
     return out
 
 
+def _replay_in_child(so, c, U):
+    """:func:`ceps_ctrl.export_host.replay` in a forked child, as an ECU project would load the law:
+    alone. In the whole suite's process, after hundreds of compiled libraries were loaded, this
+    replay has crashed the interpreter now and then (a segmentation fault not reproduced alone,
+    nor under AddressSanitizer in a standalone build of the same files); in a child such a crash
+    fails this test and names the law instead of ending the suite."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=lambda: child.send(export_host.replay(so, c, U)))
+    proc.start()
+    Y = parent.recv() if parent.poll(600) else None
+    proc.join()
+    assert proc.exitcode == 0 and Y is not None, f"{c.name}: the replay's process ended with {proc.exitcode}"
+    return Y
+
+
 @pytest.mark.parametrize("name", LAWS)
 def test_exported_law_matches_the_python_law_to_1e_9(laws, recorded, builds, name):
     """Every output at every sample of the three sequences, each from the law's initial state,
@@ -72,7 +90,7 @@ def test_exported_law_matches_the_python_law_to_1e_9(laws, recorded, builds, nam
     for seq in sequences.NAMES:
         U = sequences.inputs(recorded[seq], m.input_names)
         R = export_host.python_replay(m.F, law.xc0(), U, law.pc)
-        Y = export_host.replay(so, c, U)
+        Y = _replay_in_child(so, c, U)
         assert Y.shape == R.shape and len(U) >= 500
         assert _rel_error(Y, R) <= 1e-9, seq
 
