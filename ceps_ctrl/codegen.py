@@ -172,8 +172,11 @@ def with_status(qp: ca.Function, verbose: bool = True) -> ca.Function:
     (:func:`compiled_with_driver`, :func:`compiled`): the caller decides what a failed solve
     means (:class:`ceps_ctrl.rti.RTI` falls back).
     """
-    name = f"{qp.name()}_status"
-    so = _build(f"{name}_{_key([qp], STATUS_SOURCE.read_text())}", [qp], [], [], verbose, {name: qp})
+    key = _key([qp], STATUS_SOURCE.read_text())
+    # named by the QP's own structure: two QPs of one name (the NMPC at two horizons) built in one
+    # process must not share a wrapper, or a library compiled later calls the other one's solver
+    name = f"{qp.name()}_status_{key[:12]}"
+    so = _build(f"{name}_{key}", [qp], [], [], verbose, {name: qp})
     _WITH_STATUS[name] = qp
     return ca.external(name, str(so))
 

@@ -157,8 +157,8 @@ def build(law: CLaw, folder: str | Path, opt: str = OPT, extra: tuple[str, ...] 
         objs.append(str(obj))
     so = folder / f"{law.name}_host.so"
     libs = [a for a in solver_args(law) if not a.startswith("-I")]
-    # bound to its own definitions: the exported names (casadi_*, the law's Functions) also exist in
-    # the closed-loop libraries a process has loaded, and a call resolved into one of those crashes
+    # bound to its own definitions, as the simulator's libraries are (ceps_ctrl.codegen): the law's
+    # Function names also exist in other libraries a process may have loaded
     run([cc, "-shared", "-Wl,-Bsymbolic", *map(str, objs), *libs, "-o", str(so), "-lm"], so.name)
     return so
 

@@ -61,39 +61,8 @@ def builds(laws, tmp_path_factory):
     return out
 
 
-_CHILD = """
-import ctypes, sys
-import numpy as np
-so, name, n_out, path_u, path_y = sys.argv[1:]
-U = np.ascontiguousarray(np.load(path_u), dtype=float)
-Y = np.zeros((U.shape[0], int(n_out)))
-fn = getattr(ctypes.CDLL(so), name + "_replay")
-dbl = ctypes.POINTER(ctypes.c_double)
-fn.argtypes, fn.restype = [ctypes.c_int, dbl, dbl], ctypes.c_int
-k = fn(U.shape[0], U.ctypes.data_as(dbl), Y.ctypes.data_as(dbl))
-np.save(path_y, Y)
-sys.exit(3 if k else 0)
-"""
-
-
-def _replay_in_child(so, c, U, tmp_path):
-    """The compiled replay (as :func:`ceps_ctrl.export_host.replay`) in a fresh interpreter, as an
-    ECU project would load the law: alone. In the whole suite's process, after hundreds of compiled
-    libraries were loaded, this replay has crashed the interpreter (a segmentation fault also in a
-    forked child, never in a fresh process, nor under AddressSanitizer in a standalone build of the
-    same files); a crash here fails this test and names the law."""
-    import sys
-
-    path_u, path_y = tmp_path / "U.npy", tmp_path / "Y.npy"
-    np.save(path_u, U)
-    args = [sys.executable, "-c", _CHILD, str(so), c.name, str(len(c.outputs)), str(path_u), str(path_y)]
-    r = subprocess.run(args, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, f"{c.name}: the replay's process ended with {r.returncode}: {r.stderr[-2000:]}"
-    return np.load(path_y)
-
-
 @pytest.mark.parametrize("name", LAWS)
-def test_exported_law_matches_the_python_law_to_1e_9(laws, recorded, builds, name, tmp_path):
+def test_exported_law_matches_the_python_law_to_1e_9(laws, recorded, builds, name):
     """Every output at every sample of the three sequences, each from the law's initial state,
     within 1e-9 of the Python law relative to that output's magnitude over the sequence (at
     least 1 in its SI unit)."""
@@ -103,12 +72,12 @@ def test_exported_law_matches_the_python_law_to_1e_9(laws, recorded, builds, nam
     for seq in sequences.NAMES:
         U = sequences.inputs(recorded[seq], m.input_names)
         R = export_host.python_replay(m.F, law.xc0(), U, law.pc)
-        Y = _replay_in_child(so, c, U, tmp_path)
+        Y = export_host.replay(so, c, U)
         assert Y.shape == R.shape and len(U) >= 500
         assert _rel_error(Y, R) <= 1e-9, seq
 
 
-def test_replay_check_sees_a_changed_input(laws, recorded, builds, tmp_path):
+def test_replay_check_sees_a_changed_input(laws, recorded, builds):
     """The comparison can fail: one torque sample changed by one quantisation step (5 mN m) moves
     the map's current target far beyond 1e-9 of its magnitude."""
     law = laws["map"]
@@ -117,7 +86,7 @@ def test_replay_check_sees_a_changed_input(laws, recorded, builds, tmp_path):
     R = export_host.python_replay(law.model.F, law.xc0(), U, law.pc)
     U2 = U.copy()
     U2[200, 0] += NOISE["sensors.T_tb.quant"]
-    assert _rel_error(_replay_in_child(so, c, U2, tmp_path), R) > 1e-6
+    assert _rel_error(export_host.replay(so, c, U2), R) > 1e-6
 
 
 @pytest.mark.parametrize("name", LAWS)
@@ -167,7 +136,7 @@ def test_single_precision_follows_the_double_law(laws, recorded, tmp_path):
     so = export_host.build(c, tmp_path, OPT)
     U = sequences.inputs(recorded["lissajous"], law.model.input_names)
     R = export_host.python_replay(law.model.F, law.xc0(), U, law.pc)
-    Y = _replay_in_child(so, c, U, tmp_path)
+    Y = export_host.replay(so, c, U)
     k = law.model.output_names.index("i_tgt")
     assert 1e-9 < _rel_error(Y[:, [k]], R[:, [k]]) <= 1e-3
 
@@ -219,7 +188,7 @@ int map_replay_kd2(int n, const double* U, double* Y) {
     so = export_host.build(c, tmp_path, OPT)
     U = sequences.inputs(recorded["lissajous"], m.input_names)
     assert (
-        _rel_error(_replay_in_child(so, c, U, tmp_path), export_host.python_replay(m.F, law.xc0(), U, law.pc))
+        _rel_error(export_host.replay(so, c, U), export_host.python_replay(m.F, law.xc0(), U, law.pc))
         <= 1e-12
     )
     import ctypes
