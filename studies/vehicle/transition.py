@@ -260,9 +260,13 @@ def _plot(res: list[dict[str, Any]], ctx: StudyContext) -> dict[str, Any]:
     a1.set_ylabel("steering-wheel angle [deg]")
     a2.set_ylabel("yaw rate [deg/s]")
     a2.set_xlabel("time after release [s]")
+    # the fast ringing after the release: the steering wheel on the torsion bar, sqrt(k_tb / J_sw)
+    p = ctx.plant
+    f_sw = math.sqrt(p.torsion_bar.k_tb / p.steering_wheel.J_sw) / (2 * math.pi)
     a1.set_title(
         f"Return to centre, hands off after the release at "
-        f"{math.degrees(sc.release_angle):.3g} deg\n({cond})",
+        f"{math.degrees(sc.release_angle):.3g} deg\n({cond}; the ringing at about {f_sw:.2g} Hz "
+        "is the steering wheel on the torsion bar)",
         fontsize=10,
     )
     for a in (a1, a2):
