@@ -392,9 +392,15 @@ def figures(res: StudyResult, g: dict, sc: Any, rows: list[str], table_rows: lis
     amps, freqs = list(L.amplitudes), list(L.frequencies)
     fig, axs = plt.subplots(1, len(laws), figsize=(2.6 * len(laws) + 1, 3.4), squeeze=False)
     for ax, r in zip(axs[0], laws, strict=True):
-        M = np.array([[r.get(grid_key(a, f), np.nan) for f in freqs] for a in amps], float)
-        im = ax.imshow(100 * M, vmin=-100, vmax=100, cmap="RdYlGn", origin="lower", aspect="auto")
         unset = {tuple(p) for p in r.get("unsettled_points", [])}
+        # an unsettled loop is not scored: grey, not the colour of a share it was never given
+        M = np.array(
+            [[np.nan if (a, f) in unset else r.get(grid_key(a, f), np.nan) for f in freqs] for a in amps],
+            float,
+        )
+        cmap = plt.get_cmap("RdYlGn").copy()
+        cmap.set_bad("0.85")
+        im = ax.imshow(100 * M, vmin=-100, vmax=100, cmap=cmap, origin="lower", aspect="auto")
         for i, a in enumerate(amps):
             for j, f in enumerate(freqs):
                 txt = (
@@ -410,7 +416,8 @@ def figures(res: StudyResult, g: dict, sc: Any, rows: list[str], table_rows: lis
     axs[0][0].set_ylabel("driver-torque amplitude [N m]")
     fig.colorbar(im, ax=axs[0].tolist(), label="friction removed [%] (100: frictionless, 0: map)")
     fig.suptitle(
-        "Share of the map's friction-caused torque width removed over the Lissajous grid (signed widths)"
+        "Share of the map's friction-caused torque width removed over the Lissajous grid (signed widths; "
+        "grey: not scored, the loop did not settle)"
     )
     res.figures["removed_grid"] = fig
 
